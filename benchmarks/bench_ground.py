@@ -77,8 +77,8 @@ def main():
     N = info["n_fft"]
     print(f"scenario: {src}; V = {V:.3f} m/s, {len(axles)} axles, {len(harmonics)} loads, "
           f"depths {np.round(depths, 3).tolist()} m, duration {duration:.2f} s at {fs:.0f} Hz")
-    print(f"FFT length N = {N} (padding {info['pad_length']:.1f} m each side), points solved "
-          f"{info['n_evaluated']}, wrap estimates: velocity {info['image_estimate_velocity']:.1e}, "
+    print(f"FFT length N = {N} (padding {info['pad_length']:.1f} m each side), bins solved "
+          f"{info['n_evaluated']} of {info['n_bins']} (docs/ground_model.md §7.2), wrap estimates: velocity {info['image_estimate_velocity']:.1e}, "
           f"acceleration {info['image_estimate_acceleration']:.1e}")
     wall = median_time(run)
     cpu = []
@@ -111,18 +111,22 @@ def main():
     run()
     prof.disable()
     st = pstats.Stats(prof)
-    tot = layered = ffts = 0.0
+    tot = layered = ffts = interp = 0.0
     for (fname, _, func), (cc, nc, tt, ct, callers) in st.stats.items():
         if func == "moving_load_response":
             tot = max(tot, ct)
         if func == "layered_displacements":
             layered += ct
+        if func == "_cubic_local":
+            interp += ct
         if "c2r" in func:
             ffts += tt
     if tot > 0:
+        rest = tot - layered - ffts - interp
         print(f"time shares (profiled run {tot * 1e3:.0f} ms): layered solve {100 * layered / tot:.0f} %, "
+              f"interpolation of the unsolved bins {100 * interp / tot:.0f} %, "
               f"inverse FFTs {100 * ffts / tot:.0f} %, rest (probe, spectra assembly, delays, "
-              f"closed-form singular part) {100 * (tot - layered - ffts) / tot:.0f} %")
+              f"closed-form singular part) {100 * rest / tot:.0f} %")
 
 
 if __name__ == "__main__":

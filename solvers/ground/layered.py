@@ -307,17 +307,18 @@ def _sublayers(layers: Sequence[Layer], depths):
     if depths.ndim != 1 or np.any(~np.isfinite(depths)) or np.any(depths < 0):
         raise ValueError("depths (z) must be finite and >= 0 [m]")
     tops = np.concatenate([[0.0], np.cumsum([L.thickness for L in layers[:-1]])])
-    cuts = sorted(set(np.round(depths, 12).tolist()) | set(np.round(tops, 12).tolist()))
+    cuts = sorted(set(depths.tolist()))
+    eps = 1e-9  # [m]: a depth this close to an interface is that interface (no sliver layer)
     sub = []
     for j, L in enumerate(layers):
         z0 = tops[j]
         z1 = tops[j] + L.thickness
-        inner = [c for c in cuts if z0 < c < z1]
+        inner = [c for c in cuts if z0 + eps < c < z1 - eps]
         edges = [z0] + inner + [z1]
         for a, b in zip(edges[:-1], edges[1:]):
             sub.append((L, b - a))
     iface = np.concatenate([[0.0], np.cumsum([h for _, h in sub[:-1]])])
-    idx = np.array([int(np.argmin(np.abs(iface - d))) for d in np.round(depths, 12)])
+    idx = np.array([int(np.argmin(np.abs(iface - d))) for d in depths])
     return sub, idx
 
 

@@ -41,6 +41,131 @@ def _delay_sum(tau, dw, n):
     return acc.ravel()[:n]
 
 
+def _cubic_local(xn, yn, x):
+    """Cubic Lagrange interpolation through the four solved bins around each ``x``.
+
+    ``xn`` (n ≥ 4,) sorted, ``yn`` (nout, n); the stencil is the two nodes either side of x,
+    shifted inwards at the ends.
+    """
+    i = np.clip(np.searchsorted(xn, x) - 2, 0, xn.size - 4)
+    X = np.stack([xn[i + j] for j in range(4)]).astype(float)   # (4, n)
+    xf = np.asarray(x, float)
+    out = 0.0
+    for j in range(4):
+        wj = np.ones_like(xf)
+        for m in range(4):
+            if m != j:
+                wj = wj * (xf - X[m]) / (X[j] - X[m])
+        out = out + yn[:, i + j] * wj[None, :]
+    return out
+
+
+def _cubic_fill(xn, yn, lo, hi):
+    """All bins lo…hi: the solved ones ``xn`` copied, the others by :func:`_cubic_local`."""
+    full = np.empty((yn.shape[0], hi - lo + 1), complex)
+    full[:, xn - lo] = yn
+    if xn.size < hi - lo + 1:
+        miss = np.setdiff1d(np.arange(lo, hi + 1), xn, assume_unique=True)
+        full[:, miss - lo] = _cubic_local(xn, yn, miss)
+    return full
+
+
+def _adaptive_lines(fun, ranges, weight, tol, seed=(), seed_values=None, s0=128, s_min=8):
+    """Spectra of several lines, each solved only where it is not smooth (docs §7.2).
+
+    ``ranges[i] = (p_lo, p_hi)``: the bins of line i. ``fun(line, p) -> (nout, n)`` solves
+    the transfer of the lines ``line`` (int array) at the bins ``p``, all in one call.
+    Nodes every ``s0`` bins (plus the bins ``seed``, already solved if ``seed_values[i]``
+    (nout, nseed) is given) are solved together with the midpoints of their intervals; then,
+    level by level, every midpoint is compared with the local cubic through the four solved
+    bins around it (without it). Intervals whose midpoint misses by more than ``tol`` in the
+    weighted norm (``weight(line, p) -> (nq, nout, n)``) are halved and their new midpoints
+    solved and tested at the next level; the others are accepted. A failed interval of at
+    most ``s_min`` bins has all its bins solved at the next level. Bins never solved come from
+    the local cubic through the solved bins around them (the tested midpoint is then one of
+    them: the test bounds the error of a coarser stencil than the one used).
+
+    Returns (list of (nout, p_hi − p_lo + 1) arrays, number of bins solved here).
+    """
+    seed = np.asarray(seed, dtype=int)
+    nodes, vals, plist, ntest, left, right = [], [], [], [], [], []
+    for i, (lo, hi) in enumerate(ranges):
+        ins = (seed >= lo) & (seed <= hi)
+        if hi - lo + 1 <= 4 * s0:
+            p = np.arange(lo, hi + 1)
+            known = np.zeros(0, int)
+        else:
+            known = seed[ins] if seed_values is not None else np.zeros(0, int)
+            p = np.unique(np.concatenate([np.arange(lo, hi + 1, s0), [hi], seed[ins]]))
+        if known.size:
+            vals.append(seed_values[i][:, ins])
+            new = np.setdiff1d(p, known, assume_unique=True)
+        else:
+            vals.append(np.zeros((0, 0), complex))
+            new = p
+        g = np.diff(p) > 1
+        lf, rt = p[:-1][g], p[1:][g]
+        m = (lf + rt) // 2
+        nodes.append(known)
+        plist.append(np.concatenate([new, m]))
+        ntest.append((new.size, m.size, p))
+        left.append(lf)
+        right.append(rt)
+
+    def solve(pl):
+        line = np.concatenate([np.full(q.size, k) for k, q in enumerate(pl)])
+        if line.size == 0:
+            return [np.zeros((0, 0), complex)] * len(pl)
+        v = fun(line, np.concatenate(pl))
+        return np.split(v, np.cumsum([q.size for q in pl])[:-1], axis=1)
+
+    def merge(i, pn, vn):
+        if nodes[i].size == 0:
+            nodes[i], vals[i] = pn, vn
+            return
+        p_new = np.concatenate([nodes[i], pn])
+        order = np.argsort(p_new, kind="stable")
+        nodes[i] = p_new[order]
+        vals[i] = np.concatenate([vals[i], vn], axis=1)[:, order]
+
+    def test(i, m, vm):
+        """Midpoints m of the open intervals of line i, solved: accept or halve."""
+        err = np.max(np.abs(vm - _cubic_local(nodes[i], vals[i], m))[None] * weight(i, m), axis=(0, 1))
+        bad = err > tol
+        l2 = np.concatenate([left[i][bad], m[bad]])
+        r2 = np.concatenate([m[bad], right[i][bad]])
+        keep = (r2 - l2) > 1
+        left[i], right[i] = l2[keep], r2[keep]
+        merge(i, m, vm)
+
+    nsolved = sum(q.size for q in plist)
+    for i, (pn, vn) in enumerate(zip(plist, solve(plist))):
+        n_new, n_mid, p = ntest[i]
+        merge(i, pn[:n_new], vn[:, :n_new])
+        if n_mid:
+            test(i, pn[n_new:], vn[:, n_new:])
+    while any(lf.size for lf in left):
+        plist, nt = [], []
+        for i, (lf, rt) in enumerate(zip(left, right)):
+            small = (rt - lf) <= s_min          # failed at <= s_min bins: solve them all
+            m = (lf[~small] + rt[~small]) // 2
+            fill = [np.arange(a + 1, b) for a, b in zip(lf[small], rt[small])]
+            plist.append(np.concatenate([m] + fill))
+            nt.append(m.size)
+            left[i], right[i] = lf[~small], rt[~small]
+        nsolved += sum(q.size for q in plist)
+        for i, (pn, vn) in enumerate(zip(plist, solve(plist))):
+            if pn.size == 0:
+                continue
+            k = nt[i]
+            if k:
+                test(i, pn[:k], vn[:, :k])
+            if pn.size > k:
+                merge(i, pn[k:], vn[:, k:])
+    out = [_cubic_fill(p, v, lo, hi) for (lo, hi), p, v in zip(ranges, nodes, vals)]
+    return out, int(nsolved)
+
+
 def _check_common(speed, fs, duration, harmonics, axle_positions):
     if not (np.isfinite(speed) and speed > 0):
         raise ValueError(f"speed must be finite and > 0 [m/s], got {speed!r}")
@@ -68,7 +193,7 @@ def _check_common(speed, fs, duration, harmonics, axle_positions):
 def spectral_passage(transfer: Callable, speed: float, fs: float, duration: float,
                      harmonics, axle_positions, x_sensor: float = 0.0, *,
                      pad_length: float = 0.0, include_dc: bool = False, rtol: float = 1e-9,
-                     progress=None, nout: int = 1, singular=None):
+                     progress=None, nout: int = 1, singular=None, interp_tol: float = 1e-7):
     """Generic moving-load FFT machinery.
 
     Parameters
@@ -99,6 +224,12 @@ def spectral_passage(transfer: Callable, speed: float, fs: float, duration: floa
         from the spectrum and added back in closed form,
         u = (P/2π)[−Re c0 ln(a² + ξ²) − 2 Im c0 arctan(ξ/a)], with its exact ξ-derivatives,
         so that the FFT's periodic images carry no 2-D log/1/ξ tails.
+    interp_tol : float
+        Adaptive evaluation (docs §7.2): the transfer is solved on every 32nd bin and,
+        level by level, wherever a cubic spline through the solved bins misses a solved
+        midpoint by more than ``interp_tol`` (relative to the largest |coef ω^q H| of all
+        lines, q = 0, 1, 2, as for ``rtol``); the other bins come from the spline.
+        0 solves every bin.
 
     Returns
     -------
@@ -139,20 +270,21 @@ def spectral_passage(transfer: Callable, speed: float, fs: float, duration: floa
     # -- automatic truncation from a probe on log-spaced bins -----------------------
     pmax = N // 2
     p_cut = [pmax] * len(lines)
-    if rtol > 0 and pmax > 64:
+    ref = None
+    probes = np.zeros(0, dtype=int)
+    if (rtol > 0 or interp_tol > 0) and pmax > 64:
         probes = np.unique(np.round(np.logspace(0, np.log10(pmax),
                                                 int(_PROBES_PER_DECADE * np.log10(pmax)) + 2)).astype(int))
         probes = probes[(probes >= max(p_first, 1)) & (probes <= pmax)]
         wpr = wgrid[probes]
-        mags = []
-        for coef, wb in lines:
-            kpr = (wpr - wb) / V
-            Hp = np.abs(transfer(kpr, wpr)) * abs(coef)       # (nout, nprobe)
-            mags.append(np.stack([Hp, Hp * wpr, Hp * wpr * wpr]))  # (3, nout, nprobe)
-        mags = np.stack(mags)                                # (nline, 3, nout, nprobe)
+        wbl = np.array([wb for _, wb in lines])
+        kpr = ((wpr[None, :] - wbl[:, None]) / V).ravel()    # every line in one solve
+        Hpc = transfer(kpr, np.tile(wpr, len(lines))).reshape(nout, len(lines), -1)
+        Hp = np.abs(Hpc).transpose(1, 0, 2) * np.abs([c for c, _ in lines])[:, None, None]
+        mags = np.stack([Hp, Hp * wpr, Hp * wpr * wpr], axis=1)  # (nline, 3, nout, nprobe)
         ref = mags.max(axis=(0, 3), keepdims=True)
         big = np.any(mags >= rtol * np.where(ref > 0, ref, np.inf), axis=(1, 2))  # (nline, nprobe)
-        for i in range(len(lines)):
+        for i in range(len(lines) if rtol > 0 else 0):
             idx = np.flatnonzero(big[i])
             if idx.size == 0:
                 p_cut[i] = 0
@@ -161,27 +293,70 @@ def spectral_passage(transfer: Callable, speed: float, fs: float, duration: floa
     # -- evaluation on the grid --------------------------------------------------------
     Y = np.zeros((nout, N // 2 + 1), complex)
     ndone, ntot = 0, max(1, sum(max(0, c - p_first + 1) for c in p_cut))
+    nsolved = 0
     chunk = 1 << 12
-    for (coef, wb), pc in zip(lines, p_cut):
-        coef = coef * np.exp(1j * wb * x_sensor / V)
-        for a in range(p_first, pc + 1, chunk):
-            b = min(pc + 1, a + chunk)
-            ww = wgrid[a:b]
+    adaptive = interp_tol > 0 and ref is not None
+    if adaptive:
+        inv_ref = np.where(ref[0, :, :, 0] > 0, 1.0 / np.where(ref[0, :, :, 0] > 0, ref[0, :, :, 0], 1.0), 0.0)
+
+    active = [i for i, pc in enumerate(p_cut) if pc >= p_first]
+    wbs = np.array([lines[i][1] for i in active])
+    sing = singular is not None
+
+    def fun(line, pp):
+        nonlocal ndone
+        res = np.empty((nout, pp.size), complex)
+        for a in range(0, pp.size, chunk):
+            ww = wgrid[pp[a:a + chunk]]
+            wb = wbs[line[a:a + chunk]]
             kk = (ww - wb) / V
             Hc = transfer(kk, ww)
-            if singular is not None and wb == 0.0:
-                Hc = Hc - singular[0][:, None] * (np.exp(-singular[1] * kk) / kk)[None, :]
-            Y[:, a:b] += coef * Hc
-            ndone += b - a
+            if sing:
+                st = wb == 0.0
+                if st.any():
+                    Hc[:, st] -= singular[0][:, None] * (np.exp(-singular[1] * kk[st]) / kk[st])[None, :]
+            res[:, a:a + chunk] = Hc
+            ndone += min(chunk, pp.size - a)
             if progress is not None and time.monotonic() - clock[0] > 0.5:
-                report(0.05 + 0.85 * ndone / ntot, "moving load: layered solve")
+                report(0.05 + 0.85 * min(1.0, ndone / ntot), "moving load: layered solve")
+        return res
+
+    ranges = [(p_first, p_cut[i]) for i in active]
+    if adaptive:
+        c_abs = np.array([abs(lines[i][0]) for i in active])
+
+        def weight(j, pp):
+            wq = wgrid[pp]
+            return c_abs[j] * np.stack([np.ones_like(wq), wq, wq * wq])[:, None, :] * inv_ref[:, :, None]
+
+        seed_vals = []
+        for i in active:  # the probes are solved bins already (static line: subtracted)
+            v = Hpc[:, i, :]
+            if sing and lines[i][1] == 0.0:
+                kq = wpr / V
+                v = v - singular[0][:, None] * (np.exp(-singular[1] * kq) / kq)[None, :]
+            seed_vals.append(v)
+        Hs, nsolved = _adaptive_lines(fun, ranges, weight, interp_tol, seed=probes,
+                                      seed_values=seed_vals)
+        nsolved += probes.size * len(lines)
+    else:
+        pl = [np.arange(lo, hi + 1) for lo, hi in ranges]
+        Hv = fun(np.concatenate([np.full(p.size, j) for j, p in enumerate(pl)]), np.concatenate(pl))
+        Hs = np.split(Hv, np.cumsum([p.size for p in pl])[:-1], axis=1)
+        nsolved = sum(p.size for p in pl)
+    for j, i in enumerate(active):
+        coef, wb = lines[i]
+        Y[:, p_first:p_cut[i] + 1] += (coef * np.exp(1j * wb * x_sensor / V)) * Hs[j]
     # axles and sensor position are delays (d_a + x0)/V: e^{-iωτ}; the part e^{+iω̄x0/V}
     # of e^{-ikx0} = e^{-i(ω-ω̄)x0/V} went into the line coefficients; window origin t0
     Y *= _delay_sum((ax + x_sensor) / V - t0, 2 * np.pi / T, N // 2 + 1) / (V * T)
     # the Nyquist bin stays: irfft takes its real part once, the trapezoidal weight of ±k_N
     report(0.9, "moving load: inverse FFTs")
-    spec = np.stack([Y, (1j * wgrid) * Y, -(wgrid * wgrid) * Y])  # (3, nout, nf)
-    xf = sfft.irfft(spec * N, n=N, axis=-1)
+    spec = np.empty((3,) + Y.shape, complex)                     # (3, nout, nf)
+    spec[0] = Y
+    np.multiply(Y, 1j * wgrid, out=spec[1])
+    np.multiply(Y, -(wgrid * wgrid), out=spec[2])
+    xf = sfft.irfft(spec, n=N, axis=-1, norm="forward")        # = irfft(N·spec)
     x = xf[..., n_pad:n_pad + n_out]
     x = np.array(x)
     if singular is not None:
@@ -194,7 +369,9 @@ def spectral_passage(transfer: Callable, speed: float, fs: float, duration: floa
             s_log = np.zeros(n_out)
             s_v = np.zeros(n_out)
             s_a = np.zeros(n_out)
-            odd = np.any(np.abs(C1) > 1e-14 * np.abs(C0))  # Im c0 = 0 unless V is supersonic
+            odd = np.any(np.abs(C1) > 1e-9 * np.abs(C0))  # Im c0 = 0 unless V is supersonic
+            # (the extrapolated c0 carries Im/Re ~ 1e-13 of rounding: below 1e-9 its term is
+            # below anything resolved and is skipped)
             if odd:
                 s_at = np.zeros(n_out)
                 s_v1 = np.zeros(n_out)
@@ -242,7 +419,7 @@ def spectral_passage(transfer: Callable, speed: float, fs: float, duration: floa
         "velocity": x[1],
         "acceleration": x[2],
         "info": {"n_fft": N, "pad_time": n_pad * dt, "pad_length": n_pad * dt * V, "p_cut": p_cut,
-                 "n_evaluated": int(ntot), "dk": 2 * np.pi / (V * T),
+                 "n_evaluated": int(nsolved), "n_bins": int(ntot), "dk": 2 * np.pi / (V * T),
                  "image_estimate_velocity": image[0], "image_estimate_acceleration": image[1]},
     }
 
@@ -263,7 +440,7 @@ def moving_load_response(layers: Sequence[Layer], beam: Beam | None, speed: floa
                          x_sensor: float = 0.0, progress=None, *, surface: str = "free",
                          pad_length: float | None = None, rtol: float = 1e-9,
                          component: str = "z", t_first: float | None = None,
-                         subtract_singularity: bool = True):
+                         subtract_singularity: bool = True, interp_tol: float = 1e-7):
     """Train passage over the layered ground: u, v, a time histories at several depths.
 
     Paper 000, eqs 3 and 16–23, with the steady-state moving-load solution of
@@ -314,6 +491,8 @@ def moving_load_response(layers: Sequence[Layer], beam: Beam | None, speed: floa
         max(30 s, 3·duration) of travel; a RuntimeWarning if that is not enough (weakly
         damped waves radiated by harmonic loads). ``info`` reports the final estimates for
         velocity and acceleration (velocity converges more slowly in 2-D, docs §7).
+    interp_tol : float
+        Adaptive evaluation threshold (see :func:`spectral_passage`); 0 solves every bin.
     rtol : float
         Spectral truncation threshold (see :func:`spectral_passage`); 0 disables it.
         The time-series error is ~20–30·rtol relative (measured: 2e-8 at the default on the
@@ -368,7 +547,8 @@ def moving_load_response(layers: Sequence[Layer], beam: Beam | None, speed: floa
     while True:
         out = spectral_passage(transfer, speed, fs, duration, harmonics, axle_positions,
                                x_sensor, pad_length=pad_length, include_dc=False, rtol=rtol,
-                               progress=progress, nout=depths.size, singular=singular)
+                               progress=progress, nout=depths.size, singular=singular,
+                               interp_tol=interp_tol)
         est = out["info"]["image_estimate_acceleration"]
         if not auto or not (est > IMAGE_TOL) or pad_length >= cap:
             break

@@ -393,3 +393,37 @@ def test_auto_padding_and_t_first():
     c = moving_load_response(*args, t_first=1.5, pad_length=a["info"]["pad_length"])
     np.testing.assert_allclose(c["acceleration"][:, 612:2900], a["acceleration"][:, 100:2388],
                                atol=1e-6 * np.abs(a["acceleration"]).max())
+
+
+@pytest.mark.parametrize("damped", [True, False])
+def test_adaptive_evaluation_matches_every_bin(damped):
+    """docs §7.2: solving the transfer on a coarse grid refined where a local cubic misses
+    gives the same passage as solving every bin, to the order of interp_tol (default 1e-7:
+    measured 2e-8 velocity, 7e-8 acceleration relative to the peak here, far below the FFT
+    image error ~1e-3), with far fewer solved bins. Undamped
+    layers keep sharp Rayleigh/branch-point features on the harmonic lines: the refinement
+    has to find them."""
+    layers = track_layers(damped)
+    args = (layers, BEAM, 6.94, [0.01, 0.2, 0.5], 8192.0, 1.5,
+            [(30e3, 0, 0), (1e3, 20.0, 0.3), (500.0, 180.0, 1.0)], [0.0, 2.0, 9.0])
+    full = moving_load_response(*args, x_sensor=10.0, interp_tol=0.0, pad_length=30.0)
+    fast = moving_load_response(*args, x_sensor=10.0, pad_length=30.0)
+    assert fast["info"]["n_evaluated"] < 0.3 * full["info"]["n_evaluated"]
+    for q in ("velocity", "acceleration"):
+        err = np.max(np.abs(fast[q] - full[q])) / np.max(np.abs(full[q]))
+        assert err < 1e-7, (q, err)
+
+
+def test_adaptive_lines_finds_a_narrow_peak_between_coarse_bins():
+    """A Lorentzian one bin wide, placed between the coarse nodes, is found and resolved: its
+    1/Δ² tails fail the midpoint test around it (docs §7.2)."""
+    from solvers.ground.moving import _adaptive_lines
+    p0, g = 1234.3, 0.7
+
+    def fun(line, p):
+        return (1.0 / (p - p0 + 1j * g) + 1e-3 * np.sin(p / 500.0))[None, :]
+
+    out, n = _adaptive_lines(fun, [(1, 5000)], lambda i, p: np.ones((1, 1, p.size)), 1e-9)
+    exact = fun(None, np.arange(1, 5001.0))
+    assert n < 2500
+    assert np.max(np.abs(out[0] - exact)) < 1e-6 * np.max(np.abs(exact))
