@@ -88,6 +88,46 @@ def _winkler_static():
     return CaseOutcome(computed=umax, reference=u0, error=abs(umax / u0 - 1), tolerance=1e-5, unit="m/N")
 
 
+def solares_winkler_support():
+    """Rail of ``solares-feve`` on its pads and ballast as a Winkler beam (REFERENCES.md).
+
+    k = (k_pad k_ballast/(k_pad + k_ballast))/spacing per rail, P = half the static axle load.
+    Returns EI [N·m²], k [N/m²], m [kg/m], P [N], V [m/s], β [1/m], w0 [m].
+    """
+    from solvers.presets import get_preset
+    sc = get_preset("solares-feve")
+    t = sc.track
+    ks = t.pad.stiffness * t.ballast.stiffness / (t.pad.stiffness + t.ballast.stiffness)
+    k = ks / t.sleeper.spacing
+    EI = t.rail.E * t.rail.second_moment
+    m = t.rail.density * t.rail.area
+    P = sc.train.cars[0].static_axle_load / 2
+    beta = (k / (4 * EI)) ** 0.25
+    return dict(EI=EI, k=k, m=m, P=P, V=sc.speed, beta=beta, w0=winkler_static_deflection(P, EI, k))
+
+
+@case("winkler-quasi-static-acceleration",
+      title="Quasi-static rail acceleration under a moving load (Solares rail and support, 25 km/h)",
+      source="REFERENCES.md (Hetényi): w = w0 e^{−β|x|}(cos βx + sin β|x|), so a load moving at V "
+             "gives a = V² w''(Vt), max |a| = 2β²V²w0 (at the load; w0 = Pβ/(2k))",
+      metric="relative error of the peak rail acceleration, FFT machinery vs closed form",
+      tolerance_reason="band limit fs = 65 536 Hz (|k| ≤ K = πfs/V) drops the curvature tail "
+                       "∫_K^∞ dk/k² of k²/(EIk⁴ + k): 4β/(πK) = 7.5e-5 relative; dynamic "
+                       "amplification (V/c_cr)² = 5e-5; 1e-3")
+def _winkler_quasi_static():
+    p = solares_winkler_support()
+    V, beta = p["V"], p["beta"]
+    dur = 30 / beta / V
+    out = winkler_beam_response(p["EI"], p["k"], p["m"], V, fs=65536.0, duration=dur,
+                                harmonics=((p["P"], 0.0, 0.0),), x_sensor=V * dur / 2)
+    a_ref = 2 * beta ** 2 * V ** 2 * p["w0"]
+    a = float(np.max(np.abs(out["acceleration"][0])))
+    return CaseOutcome(computed=a, reference=a_ref, error=abs(a / a_ref - 1), tolerance=1e-3,
+                       unit="m/s^2", details={"beta [1/m]": beta, "w0 [m]": p["w0"], "P [N]": p["P"],
+                                              "V [m/s]": V,
+                                              "deflection for 75 m/s^2 [m]": 75.0 / (2 * beta ** 2 * V ** 2)})
+
+
 @case("winkler-beam-critical-speed",
       title="Beam on a Winkler foundation: critical speed (peak of dynamic amplification)",
       source="REFERENCES.md: c_cr = (4kEI/m²)^{1/4}",
