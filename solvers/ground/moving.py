@@ -22,6 +22,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 from scipy import fft as sfft
+from scipy.sparse import csr_matrix
 
 from .layered import Beam, Layer, _check_layers, layered_displacements
 
@@ -44,30 +45,34 @@ def _delay_sum(tau, dw, n):
 def _cubic_local(xn, yn, x):
     """Cubic Lagrange interpolation through the four solved bins around each ``x``.
 
-    ``xn`` (n ≥ 4,) sorted, ``yn`` (nout, n); the stencil is the two nodes either side of x,
-    shifted inwards at the ends.
+    ``xn`` (n ≥ 4,) sorted integers, ``yn`` (nout, n); the stencil is the two nodes either
+    side of x, shifted inwards at the ends (at a node the weights are exactly 0, 1, 0, 0).
+    Applied as a sparse matrix with four weights per row: one compiled product, no
+    temporaries of the size of the output per stencil point.
     """
+    x = np.asarray(x)
     i = np.clip(np.searchsorted(xn, x) - 2, 0, xn.size - 4)
-    X = np.stack([xn[i + j] for j in range(4)]).astype(float)   # (4, n)
-    xf = np.asarray(x, float)
-    out = 0.0
+    X = [xn[i + j].astype(float) for j in range(4)]
+    xf = x.astype(float)
+    d = [xf - X[m] for m in range(4)]
+    W = np.empty((x.size, 4))
     for j in range(4):
-        wj = np.ones_like(xf)
+        num = den = 1.0
         for m in range(4):
             if m != j:
-                wj = wj * (xf - X[m]) / (X[j] - X[m])
-        out = out + yn[:, i + j] * wj[None, :]
-    return out
+                num = num * d[m]
+                den = den * (X[j] - X[m])
+        W[:, j] = num / den
+    S = csr_matrix((W.ravel(), (i[:, None] + np.arange(4)).ravel(), np.arange(0, 4 * x.size + 1, 4)),
+                   shape=(x.size, xn.size))
+    return np.ascontiguousarray((S @ yn.T).T)
 
 
 def _cubic_fill(xn, yn, lo, hi):
-    """All bins lo…hi: the solved ones ``xn`` copied, the others by :func:`_cubic_local`."""
-    full = np.empty((yn.shape[0], hi - lo + 1), complex)
-    full[:, xn - lo] = yn
-    if xn.size < hi - lo + 1:
-        miss = np.setdiff1d(np.arange(lo, hi + 1), xn, assume_unique=True)
-        full[:, miss - lo] = _cubic_local(xn, yn, miss)
-    return full
+    """All bins lo…hi: the solved ones ``xn`` exactly, the others by :func:`_cubic_local`."""
+    if xn.size == hi - lo + 1:
+        return yn
+    return _cubic_local(xn, yn, np.arange(lo, hi + 1))
 
 
 def _adaptive_lines(fun, ranges, weight, tol, seed=(), seed_values=None, s0=128, s_min=8):
@@ -376,16 +381,24 @@ def spectral_passage(transfer: Callable, speed: float, fs: float, duration: floa
                 s_at = np.zeros(n_out)
                 s_v1 = np.zeros(n_out)
                 s_a1 = np.zeros(n_out)
-            for d in ax:
-                xi = V * t - (x_sensor + d)
-                ir2 = 1.0 / (a * a + xi * xi)
-                s_log -= np.log(ir2)
+            a2 = a * a
+            vt = V * t
+            prod = np.ones(n_out)
+            for n_ax, d in enumerate(ax):
+                xi = vt - (x_sensor + d)
+                q = a2 + xi * xi
+                ir2 = 1.0 / q
+                prod *= q                      # Σ ln q = ln Π q: one log per 16 axles
+                if n_ax % 16 == 15:            # (q ≤ a² + ξ², 16 factors stay far from overflow)
+                    s_log += np.log(prod)
+                    prod[:] = 1.0
                 s_v += xi * ir2
-                s_a += (a * a - xi * xi) * ir2 * ir2
+                s_a += ir2 * (2 * a2 * ir2 - 1.0)   # (a² − ξ²)/q² = 2a²/q² − 1/q
                 if odd:
                     s_at += np.arctan(xi / a)
                     s_v1 += ir2
                     s_a1 += xi * ir2 * ir2
+            s_log += np.log(prod)
             k0 = P0 / (2 * np.pi)
             x[0] += k0 * (-C0 * s_log)
             x[1] += k0 * V * (-2 * C0 * s_v)
