@@ -75,7 +75,7 @@ def _cubic_fill(xn, yn, lo, hi):
     return _cubic_local(xn, yn, np.arange(lo, hi + 1))
 
 
-def _adaptive_lines(fun, ranges, weight, tol, seed=(), seed_values=None, s0=128, s_min=8):
+def _adaptive_lines(fun, ranges, weight, tol, seed=(), seed_values=None, s0=256, s_min=8):
     """Spectra of several lines, each solved only where it is not smooth (docs §7.2).
 
     ``ranges[i] = (p_lo, p_hi)``: the bins of line i. ``fun(line, p) -> (nout, n)`` solves
@@ -230,11 +230,11 @@ def spectral_passage(transfer: Callable, speed: float, fs: float, duration: floa
         u = (P/2π)[−Re c0 ln(a² + ξ²) − 2 Im c0 arctan(ξ/a)], with its exact ξ-derivatives,
         so that the FFT's periodic images carry no 2-D log/1/ξ tails.
     interp_tol : float
-        Adaptive evaluation (docs §7.2): the transfer is solved on every 32nd bin and,
-        level by level, wherever a cubic spline through the solved bins misses a solved
-        midpoint by more than ``interp_tol`` (relative to the largest |coef ω^q H| of all
-        lines, q = 0, 1, 2, as for ``rtol``); the other bins come from the spline.
-        0 solves every bin.
+        Adaptive evaluation (docs §7.2): the transfer is solved on every 256th bin and the
+        probes, then, level by level, wherever the local cubic through the solved bins
+        misses a solved midpoint by more than ``interp_tol`` (relative to the largest
+        |coef ω^q H| of all lines, q = 0, 1, 2, as for ``rtol``); the other bins come from
+        the local cubic. 0 solves every bin.
 
     Returns
     -------
