@@ -89,13 +89,20 @@ def main():
     cpu = float(np.median(cpu))
     spec = np.zeros((3, len(depths), N // 2 + 1), complex)
     t_np = median_time(lambda: np.fft.irfft(spec, n=N, axis=-1))
+    cpu_np = []
+    for _ in range(5):
+        c = time.process_time()
+        np.fft.irfft(spec, n=N, axis=-1)
+        cpu_np.append(time.process_time() - c)
+    cpu_np = float(np.median(cpu_np))
     from scipy import fft as sfft
     t_sp = median_time(lambda: sfft.irfft(spec, n=N, axis=-1))
     print(f"wall time (median of 5): {wall * 1e3:.1f} ms   [target < 300 ms on 2 cores]; "
           f"CPU time of this process {cpu * 1e3:.1f} ms (less sensitive to a loaded machine); "
           f"load average {os.getloadavg()[0]:.1f}")
     print(f"FFT floor, {3 * len(depths)} inverse real FFTs of length {N}: numpy {t_np * 1e3:.1f} ms, "
-          f"scipy {t_sp * 1e3:.1f} ms; wall / numpy floor = {wall / t_np:.1f}   [target <= 10]")
+          f"scipy {t_sp * 1e3:.1f} ms; wall / numpy floor = {wall / t_np:.1f}   [target <= 10]; "
+          f"CPU / numpy CPU = {cpu / cpu_np:.1f}")
 
     # growth
     for label, kw in (("duration x2", dict(dur=2 * duration)), ("fs x2", dict(f=2 * fs))):
