@@ -262,6 +262,9 @@ def simulate_passage(scn: Scenario, hidden: Hidden, reported_speed: float, seed:
         pen = us - gap
         engaged = voidless | (pen > 0)          # preloaded ballast stays in contact
         Fb = np.where(engaged, kbal * pen + cbal * usd, 0.0)
+        # a voided sleeper's ballast has no preload: it pushes, never pulls (unilateral
+        # Kelvin–Voigt contact; the damper alone would otherwise hold a rebounding sleeper down)
+        Fb = np.where(voidless, Fb, np.maximum(Fb, 0.0))
         usdd = (F_low - Fb) / m_s
         qdd = Phi_w.T @ Fc - Phi_s.T @ F_top - twozo * qd - om2 * q
         Fsusp = k2 * (u2 - u1) + c2 * (u2d - u1d)
