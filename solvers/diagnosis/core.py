@@ -727,8 +727,12 @@ def _evaluate(cause, cal, val, base, ev, opt, base_val=None) -> dict:
     row["effect_significant"] = bool(sig)
     row["effect_test"] = why
     row["min_gain_pct"] = opt.min_gain_pct.get(cause, 5.0)
+    # claimed: the primary gain reaches the threshold, the combined gain half of it, and the
+    # other view of the data is not made worse (a spectral fit that spoils the waveform is a
+    # spectrum shaper, not a cause: e.g. a softer ballast or a void fitted to rattle bursts)
     row["claimed"] = bool(sig and row["gain_pct"] >= row["min_gain_pct"]
-                          and row["combined_gain_pct"] >= 0.5 * row["min_gain_pct"])
+                          and row["combined_gain_pct"] >= 0.5 * row["min_gain_pct"]
+                          and row["other_gain_pct"] >= 0.0)
     row["extension"] = _ext_to_json(fit.ext)
     row["extension_validation"] = _ext_to_json(t_ext)
     row["model_calibration"] = _ext_to_json(e_cal)

@@ -32,9 +32,13 @@ where R(ω) is the spectrum of the irregularity under that wheel, r(x_k(t)).
 
 Sensor: upward acceleration a = ω² u_down of the sleeper (or rail) at the sensor. The force of
 wheel k acts at the moving distance x_k(t) from the sensor; the spatial factor is applied
-band-wise: a(t) = Σ_b |N(x_k(t), ω_b)| · IFFT[B_b(ω) ω² ρ α_R F_k], with B_b a smooth
-partition of unity over log-frequency bands centred at ω_b (quasi-stationary approximation:
-the load moves slowly compared with the track waves). The static load Q adds the
+band-wise: a(t) = Σ_b Re{N(x_k(t), ω_b) · z_b(t)}, z_b the analytic signal of
+IFFT[B_b(ω) ω² ρ α_R F_k], with B_b a smooth partition of unity over half-octave bands centred
+at ω_b (quasi-stationary approximation: the load moves slowly compared with the track waves).
+N is complex: its phase is the travel time of the track waves from the load to the sensor
+(2–4 ms at 1.5–2 m and 100 Hz). The magnitude |N| alone, used before, put the response of an
+approaching or receding axle 2–3 ms early, and the nominal record's RMSD against the truth
+world was 0.53 instead of 0.23. The static load Q adds the
 quasi-static term −d²/dt² [Q ρ(0) α_R(0) N(x_k(t), 0)].
 
 Model extensions (the candidate causes of the catalogue) enter as an :class:`Extension`.
@@ -144,7 +148,11 @@ class Passage:
     profile_z: Optional[np.ndarray] = field(default=None, compare=False)  # elevation [m]
 
 
-BAND_CENTRES_HZ = (12.5, 25.0, 50.0, 100.0, 200.0, 400.0, 800.0, 1600.0)
+
+#: Centres of the bands of the spatial factor [Hz]: half-octave, 12.5 Hz – 1.6 kHz. With the
+#: phase of N kept, half-octave bands matched the truth world's nominal record to RMSD 0.23
+#: (octave bands 0.27, third-octave 0.23 at 4× the cost; |N| in octave bands: 0.53).
+BAND_CENTRES_HZ = tuple(float(12.5 * 2 ** (k / 2)) for k in range(15))
 
 
 def _bands(f: np.ndarray) -> np.ndarray:
@@ -339,17 +347,23 @@ class Forward:
         _, lam_b, _ = track_terms(p, 2 * np.pi * fb, ext)
         alpha0, lam0, rho0 = track_terms(p, np.array([0.0]), ext)
         stat = float(np.real(alpha0[0] * (rho0[0] if pa.location == "sleeper" else 1.0)))
-        xs, Ws, u_qs = [], [], np.zeros(self.pad)
-        for d in p.axles:
-            x = v * (self.t - (t_first + d / v))
-            W = np.abs(shape(lam_b[:, None], x[None, :]))
-            W[0] = np.real(shape(lam_b[0], x))
-            xs.append(x)
-            Ws.append(W)
+        xs = [v * (self.t - (t_first + d / v)) for d in p.axles]
+        # N depends on |x| only: tabulate it once at the sample spacing of the travel (v/fs,
+        # 4–6 mm against track wavelengths of metres) and interpolate it for every wheel
+        dx = v / pa.fs
+        xmax = max(float(np.max(np.abs(x))) for x in xs) + 2 * dx
+        xt = np.arange(0.0, xmax, dx)
+        T = shape(lam_b[:, None], xt[None, :])
+        Ws, u_qs = [], np.zeros(self.pad)
+        for x in xs:
+            u = np.abs(x) / dx
+            i = np.minimum(u.astype(int), xt.size - 2)
+            fr = u - i
+            Ws.append(T[:, i] * (1 - fr) + T[:, i + 1] * fr)
             u_qs += p.Q * stat * np.real(shape(lam0[0], x))
         g = {"x": xs, "W": Ws, "H": Kc * trans, "u_qs": u_qs,
              "support": support_irregularity(p, ext.ballast_factor)}
-        if len(self._geo) > 64:
+        if len(self._geo) > 16:
             self._geo.clear()
         self._geo[key] = g
         return g
@@ -366,10 +380,18 @@ class Forward:
                 continue
             r = (r - np.mean(r[:n])) * self.taper
             G = np.fft.rfft(r) * g["H"]
-            W = g["W"][k]
-            for b in range(W.shape[0]):
-                a += W[b] * np.fft.irfft(G * self.B[b], self.pad)
+            a += self._spatial(G, g["W"][k])
         return a
+
+    def _spatial(self, G, W):
+        """Σ_b Re{W_b(t) z_b(t)}: z_b the analytic signal of band b of the spectrum G, W_b(t) =
+        N(x_k(t), ω_b) the complex spatial factor at the band centre (padded time signal)."""
+        nb, nf = self.B.shape
+        Z = np.zeros((nb, self.pad), complex)
+        Z[:, :nf] = G[None, :] * self.B
+        Z[:, 1:nf - 1] *= 2.0
+        z = np.fft.ifft(Z, axis=1)
+        return np.einsum("bt,bt->t", W, z).real
 
     def base(self, ext: Extension):
         """Pre-chain response with the profile, no defects (cached)."""
@@ -392,14 +414,13 @@ class Forward:
                              damping_factor=ext.damping_factor, flats=ext.flats,
                              joints=ext.joints, corrugation=ext.corrugation)
             a_dyn = a_dyn + self._response(g, only, False)
-        u_qs = g["u_qs"]
+        fs = self.pa.fs
         if ext.hanging is not None:
             if "void" not in g:
                 g["void"] = void_influence(self.p, ext.ballast_factor)
-            u_qs, eng = _hanging(self.p, ext, g, a_dyn, self.pa.fs)
-            a_dyn = _hanging_dynamic(self.p, ext, g, a_dyn, eng, self.pa.fs)
-        fs = self.pa.fs
-        a = a_dyn - np.gradient(np.gradient(u_qs, 1 / fs), 1 / fs)
+            a = _hanging(self.p, ext, g, a_dyn, fs, self.pa.location)
+        else:
+            a = a_dyn - np.gradient(np.gradient(g["u_qs"], 1 / fs), 1 / fs)
         return _chain(a, fs, ext)[:self.pa.n]
 
 
@@ -411,54 +432,119 @@ def simulate(p: Params, pa: Passage, ext: Extension = Extension()) -> np.ndarray
     return Forward(p, pa).run(ext)
 
 
-def _hanging(p: Params, ext: Extension, g: dict, a_dyn, fs):
-    """Voided sleeper under the sensor: free travel through the gap, then ballast contact.
+def _hanging_terms(p: Params, omega, ext: Extension):
+    """Frequency-domain terms of the voided (hanging) sleeper under the sensor.
 
-    The rail-seat deflection u(t) = Σ_k Q·w_void(x_k(t)) comes from the FE influence line with
-    that seat's support removed (:func:`void_influence`). The sleeper hangs from the rail and
-    follows it (its pad is unloaded) until u reaches the gap g; beyond, it rests on the ballast
-    and the increment is carried as by a supported seat: u = g + (u_void − g)·w_nom(0)/w_void(0),
-    sleeper u_s = g + ρ(0)·(u − g). The kink at contact is an impact, smoothed by the
-    sleeper-on-ballast resonance (second-order low-pass at √((k_p+k_b)/m_s)/2π).
-    Returns the sleeper displacement [m] (down positive) replacing the quasi-static term.
+    Downward displacements, harmonic e^{iωt}. The seat's dynamic support in the smeared model
+    is D(ω) = K_p (K_b − ω² m_s)/(K_p + K_b − ω² m_s); removing it from the rail gives the
+    rail's point receptance at the voided seat, α_v = α_R / (1 − D α_R) (static check:
+    α_v(0)/α_R(0) = 1.633 against 1.629 of the FE influence lines of :func:`void_influence`).
+    The hanging sleeper is a mass on its pad attached to that seat: the pad in series with the
+    rail is K' = K_p / (1 + α_v K_p), so with u_v the voided seat's displacement from the wheel
+    loads and F_b the (upward) ballast contact force on the sleeper,
+
+        u_s = [K' u_v − F_b] / (K' − ω² m_s),      u_r = (u_v + α_v K_p u_s) / (1 + α_v K_p).
+
+    With F_b = K_b u_s (no gap) this is the nominal supported sleeper u_s = K' u_v/(K' + K_b −
+    ω² m_s): the nominal response gives u_v. The sleeper's reaction on the rail (an absorber
+    tuned to √(k_p/m_s)) is what a free mass on a *fixed* rail motion would miss: without it
+    the free sleeper's pad resonance came out ~12 dB too strong.
+    Returns (K', α_v, ρ_nominal = u_s/u_r of the supported seat).
+    """
+    w = np.asarray(omega, float)
+    Kp = p.k_p + 1j * w * p.c_p * ext.damping_factor
+    Kb = p.k_b * ext.ballast_factor + 1j * w * p.c_b * ext.damping_factor
+    alpha, _, rho = track_terms(p, w, ext)
+    D = Kp * (Kb - w ** 2 * p.m_s) / (Kp + Kb - w ** 2 * p.m_s)
+    a_v = alpha / (1 - D * alpha)
+    Kq = Kp / (1 + a_v * Kp)
+    return Kq, a_v, Kp, rho
+
+
+def _hanging(p: Params, ext: Extension, g: dict, a_dyn, fs, location: str):
+    """Upward acceleration [m/s²] at a voided sleeper under the sensor (or the rail above it).
+
+    Excitation: the voided seat's displacement u_v(t) = Σ_k Q·w_void(x_k(t)) (static FE
+    influence line, :func:`void_influence`) plus the dynamic part of the nominal response
+    mapped to the voided rail, U_v = U_nom (1 + D α_v)/ρ (sleeper sensor; U_nom = A/ω²).
+    The ballast under the voided sleeper is a unilateral Kelvin–Voigt contact after the gap g,
+    F_b = max(0, k_b (u_s − g) + c_b u̇_s) for u_s > g (it pushes, never pulls), solved sample by
+    sample against the sleeper's receptance H(ω) = 1/(K' − ω² m_s) of :func:`_hanging_terms`
+    (discrete convolution with its impulse response, the current sample implicit).
     """
     _, gap, _ = ext.hanging
-    x, wv, wn = g["void"]
-    u_void = np.zeros_like(g["x"][0])
-    for xk in g["x"]:
-        u_void += p.Q * np.interp(xk, x, wv, left=0.0, right=0.0)
-    ratio = wn[np.argmin(np.abs(x))] / wv[np.argmin(np.abs(x))]
-    rho0 = p.k_p / (p.k_p + p.k_b * ext.ballast_factor)
-    eng = u_void > gap
-    u_s = np.where(eng, gap + rho0 * (u_void - gap) * ratio, u_void)
-    kb = p.k_b * ext.ballast_factor
-    w0 = math.sqrt((p.k_p + kb) / p.m_s)
-    zeta = (p.c_p + p.c_b) * ext.damping_factor / (2 * math.sqrt((p.k_p + kb) * p.m_s))
-    b, a = signal.bilinear([w0 ** 2], [1, 2 * zeta * w0, w0 ** 2], fs)
-    return signal.lfilter(b, a, u_s - u_s[0]) + u_s[0], eng
-
-
-def _hanging_dynamic(p: Params, ext: Extension, g: dict, a_dyn, eng, fs):
-    """Dynamic response of the voided sleeper while it hangs (not in ballast contact).
-
-    A hanging sleeper is a mass on its pad, driven by the rail: ρ_free(ω) = K_p/(K_p − ω² m_s)
-    instead of the supported ρ(ω), and the rail seat deflects more, by the static ratio
-    w_void(0)/w_nom(0) of the FE influence lines. The two responses are blended with the
-    contact state (smoothed over 5 ms).
-    """
     n = a_dyn.size
     f = np.fft.rfftfreq(n, 1 / fs)
     w = 2 * np.pi * f
-    Kp = p.k_p + 1j * w * p.c_p * ext.damping_factor
+    Kq, a_v, Kp, rho = _hanging_terms(p, w, ext)
     Kb = p.k_b * ext.ballast_factor + 1j * w * p.c_b * ext.damping_factor
-    rho = Kp / (Kp + Kb - w ** 2 * p.m_s)
-    rho_free = Kp / (Kp - w ** 2 * p.m_s)
-    x, wv, wn = g["void"]
-    i0 = np.argmin(np.abs(x))
-    free = np.fft.irfft(np.fft.rfft(a_dyn) * rho_free / rho * (wv[i0] / wn[i0]), n)
-    m = max(int(0.005 * fs), 1)
-    e = np.convolve(eng.astype(float), np.ones(m) / m, mode="same")
-    return e * a_dyn + (1 - e) * free
+    D = Kp * (Kb - w ** 2 * p.m_s) / (Kp + Kb - w ** 2 * p.m_s)
+    x, wv, _ = g["void"]
+    u_v = np.zeros(n)
+    for xk in g["x"]:
+        u_v += p.Q * np.interp(xk, x, wv, left=0.0, right=0.0)
+    A = np.fft.rfft(a_dyn)
+    # nominal dynamic response -> voided seat: U_v = U_nom (1 + D α_v)/ρ; the acceleration is
+    # mapped without integrating it; the displacement that decides the contact is integrated
+    # (U = A/ω²) above 10 Hz only: below, the band-wise spatial factor's slow modulation of the
+    # acceleration is no displacement (the dynamic wheel force there is ~ m_1 ω² r, a few µm of
+    # sleeper travel against gaps of tenths of mm)
+    to_v = (1 + D * a_v) / (rho if location == "sleeper" else 1.0)
+    Hs = 1.0 / (Kq - w ** 2 * p.m_s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hp = (f / 10.0) ** 4 / (1 + (f / 10.0) ** 4)
+        Uv_dyn = np.where(w > 0, A * to_v * hp / w ** 2, 0.0)
+    # the quasi-static seat motion is differentiated in time (no periodic wrap of a record that
+    # starts with an axle near the sensor); only the sleeper's dynamic amplification of it,
+    # K'H − 1 (∝ ω² at low frequency), goes through the FFT
+    Uv_qs = np.fft.rfft(u_v)
+    v_v = np.gradient(u_v, 1 / fs)
+    a_qs = -np.gradient(v_v, 1 / fs)                 # upward acceleration of the seat
+    amp = Kq * Hs - 1.0
+    ush = u_v + np.fft.irfft(amp * Uv_qs + Kq * Hs * Uv_dyn, n)
+    vsh = v_v + np.fft.irfft(1j * w * (amp * Uv_qs + Kq * Hs * Uv_dyn), n)
+    L = min(n, int(0.25 * fs))
+    kern = np.fft.irfft(Hs, n)[:L]
+    kernv = np.fft.irfft(1j * w * Hs, n)[:L]
+    F = _contact_loop(ush, vsh, kern, kernv, gap, p.k_b * ext.ballast_factor, p.c_b * ext.damping_factor)
+    Fw = np.fft.rfft(F)
+    # upward acceleration = ω² × downward displacement
+    As = Kq * Hs * A * to_v + amp * np.fft.rfft(a_qs) - w ** 2 * Hs * Fw
+    if location == "sleeper":
+        return a_qs + np.fft.irfft(As, n)
+    Av = A * to_v
+    return a_qs + np.fft.irfft((Av + a_v * Kp * As) / (1 + a_v * Kp), n)
+
+
+def _contact_loop(ush, vsh, kern, kernv, gap, kb, cb):
+    """Ballast contact force [N] on the voided sleeper, sample by sample.
+
+    u[n] = ush[n] − Σ_{m≥0} kern[m] F[n−m] and u̇[n] = vsh[n] − Σ kernv[m] F[n−m] (kern, kernv:
+    the sleeper's displacement and velocity impulse responses × Δt, the same receptance as the
+    frequency-domain solution, so that the linear limit F = K_b(ω) U is reproduced exactly);
+    F[n] = max(0, kb (u[n] − gap) + cb u̇[n]) while u[n] > gap, else 0; the current sample is
+    solved implicitly. (A backward-difference velocity put a half-sample lag on the ballast
+    damping, which at 200 Hz exceeds the ballast stiffness: 7 % error in the linear limit.)
+    """
+    n, L = ush.size, kern.size
+    k0, kv0 = float(kern[0]), float(kernv[0])
+    c = np.zeros(n + L)
+    cv = np.zeros(n + L)
+    F = np.zeros(n)
+    idx = np.flatnonzero(ush > gap - 0.5 * abs(gap))
+    start = int(idx[0]) if idx.size else n
+    den = 1.0 + kb * k0 + cb * kv0
+    tail, tailv = kern[1:], kernv[1:]
+    for i in range(start, n):
+        a = ush[i] - c[i]
+        if a <= gap:
+            continue
+        Fi = (kb * (a - gap) + cb * (vsh[i] - cv[i])) / den
+        if Fi > 0.0:
+            F[i] = Fi
+            c[i + 1:i + L] += Fi * tail
+            cv[i + 1:i + L] += Fi * tailv
+    return F
 
 
 def chain_response(f, ext: Extension) -> np.ndarray:

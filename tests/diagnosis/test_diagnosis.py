@@ -100,11 +100,8 @@ def run_case(cause, hidden, seed=0, max_causes=1, speeds=(18.0, 24.0)):
     return res
 
 
-#: Known gap: the surrogate's voided-sleeper extension (free sleeper on its pad, FE influence
-#: line of the void, contact after the gap) does not yet reproduce the truth world's hanging
-#: sleeper well enough to win on validated gain (it improves the spectrum ~27 % but worsens the
-#: time record); see docs/diagnosis.md.
-KNOWN_GAPS = {"hanging_sleeper"}
+#: Causes the diagnosis does not yet find (strict xfail); none at present (docs/diagnosis.md).
+KNOWN_GAPS: set[str] = set()
 
 SINGLE = [pytest.param(c, marks=pytest.mark.xfail(reason="known gap, docs/diagnosis.md", strict=True))
           if c in KNOWN_GAPS else c for c in CAUSES]

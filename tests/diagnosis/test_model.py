@@ -95,3 +95,59 @@ def test_speed_stretches_axle_timing(p):
     t2 = t[np.argmin(np.abs(g2["x"][last]))]
     assert abs(t1 - (0.3 + p.axles[-1] / 20.0)) < 1 / pa.fs
     assert abs(t2 - (0.3 + p.axles[-1] / 22.0)) < 1 / pa.fs
+
+
+def test_voided_seat_receptance_matches_the_fe_influence_lines(p):
+    """α_v = α_R/(1 − D α_R) (the seat's support removed from the smeared rail) against the
+    static FE: the voided seat deflects w_void(0)/w_nom(0) times more (1.63 here)."""
+    x, wv, wn = M.void_influence(p)
+    i0 = np.argmin(np.abs(x))
+    Kq, a_v, Kp, rho = M._hanging_terms(p, np.array([0.0]), M.Extension())
+    alpha, _, _ = M.track_terms(p, np.array([0.0]), M.Extension())
+    assert abs((a_v[0].real / alpha[0].real) / (wv[i0] / wn[i0]) - 1) < 0.01
+
+
+def test_contact_loop_reproduces_the_linear_limit(p):
+    """Always in contact (sleeper preloaded past the gap), the sample-by-sample contact solves
+    the linear supported sleeper U_s = U_h/(1 + K_b H) of the frequency domain."""
+    fs, n = 4096.0, 16384
+    rng = np.random.default_rng(0)
+    ramp = np.ones(n) * 1e-4
+    ramp[:1000] = 0.5 * (1 - np.cos(np.pi * np.arange(1000) / 1000)) * 1e-4
+    ramp[-1500:] = 0.5 * (1 + np.cos(np.pi * np.arange(1500) / 1500)) * 1e-4
+    u = ramp + 0.3e-6 * np.convolve(rng.standard_normal(n), np.hanning(20), "same")
+    u[:200] = 0.0
+    u[-200:] = 0.0
+    w = 2 * np.pi * np.fft.rfftfreq(n, 1 / fs)
+    Kq, _, _, _ = M._hanging_terms(p, w, M.Extension())
+    H = 1 / (Kq - w ** 2 * p.m_s)
+    U = np.fft.rfft(u)
+    F = M._contact_loop(u, np.fft.irfft(1j * w * U, n), np.fft.irfft(H, n)[:1024],
+                        np.fft.irfft(1j * w * H, n)[:1024], -1e-9, p.k_b, p.c_b)
+    assert np.all(F[300:-300] > 0)
+    a_loop = np.fft.irfft(w ** 2 * (U - H * np.fft.rfft(F)), n)
+    a_lin = np.fft.irfft(w ** 2 * U / (1 + (p.k_b + 1j * w * p.c_b) * H), n)
+    s = slice(2000, 12000)
+    assert np.std(a_loop[s] - a_lin[s]) < 0.01 * np.std(a_lin[s])
+
+
+def test_hanging_sleeper_free_limit_follows_the_voided_seat(p):
+    """A gap no wheel closes: the sleeper hangs on its pad and follows the voided seat, whose
+    static deflection is the FE influence line Q·Σ w_void(x_k(t)) (1.63× the nominal rail
+    seat's, 2.3× the nominal sleeper's). Slow train, quasi-static band (< 6 Hz): the model's
+    acceleration is −d²/dt² of that line."""
+    from scipy import signal
+    pa = _passage(n=16000, speed=8.0)
+    fw = M.Forward(p, pa)
+    a_free = fw.run(M.Extension(hanging=(0, 5e-3, 1.0)))
+    g = fw._geometry(M.Extension())
+    x, wv, wn = M.void_influence(p)
+    u = sum(p.Q * np.interp(xk, x, wv, left=0.0, right=0.0) for xk in g["x"])[:pa.n]
+    a_ref = -np.gradient(np.gradient(u, 1 / pa.fs), 1 / pa.fs)
+    sos = signal.butter(4, 6.0, fs=pa.fs, output="sos")
+    lo_m, lo_r = signal.sosfiltfilt(sos, a_free), signal.sosfiltfilt(sos, a_ref)
+    s = slice(1000, pa.n - 1000)
+    assert np.std(lo_m[s] - lo_r[s]) < 0.05 * np.std(lo_r[s])
+    # and the supported sleeper moves 2.3× less quasi-statically
+    lo_n = signal.sosfiltfilt(sos, fw.run(M.Extension()))
+    assert 2.0 < np.std(lo_r[s]) / np.std(lo_n[s]) < 2.6
