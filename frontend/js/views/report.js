@@ -13,14 +13,21 @@ function table(rows) {
  * @param {object} job       the job row
  * @param {object} manifest  the result manifest
  * @param {{title: string, gd: HTMLElement}[]} figures  drawn Plotly graph divs
+ * @param {{headline?: HTMLElement}} [opts]  a diagnosis headline card (inline styles), copied without its buttons
  * @returns {Promise<string>} the HTML document
  */
-export async function buildReport(job, manifest, figures) {
+export async function buildReport(job, manifest, figures, { headline = null } = {}) {
   const Plotly = await plotly();
   const imgs = [];
   for (const f of figures) {
     const url = await Plotly.toImage(f.gd, { format: "svg", width: Math.max(800, f.gd.clientWidth || 900), height: f.gd.clientHeight || 420 });
     imgs.push(`<figure><img alt="${esc(f.title)}" src="${url}"><figcaption>${esc(f.title)}</figcaption></figure>`);
+  }
+  let head = "";
+  if (headline) {
+    const c = headline.cloneNode(true);
+    c.querySelectorAll("button, details").forEach((b) => b.remove());
+    head = c.outerHTML;
   }
   const prov = manifest.provenance || {};
   const metrics = Object.entries(manifest.metrics || {}).map(([k, v]) => ({ metric: k, value: v }));
@@ -31,6 +38,7 @@ table{border-collapse:collapse;margin:.5em 0 1.5em}td,th{border:1px solid #bbb;p
 th{background:#f2f2f2}figure{margin:1.5em 0}img{max-width:100%;border:1px solid #ddd}code{background:#f4f4f4;padding:0 .2em}</style></head><body>
 <h1>TrackVib report: ${esc(job.name || job.id)}</h1>
 <p>Job <code>${esc(job.id)}</code> · analysis <strong>${esc(manifest.kind || job.kind || "")}</strong> · state ${esc(job.state || "")} · finished ${esc(job.finished_at || "")}</p>
+${head}
 <h2>Provenance</h2>
 <p>Model: ${esc(prov.model || "")} · TrackVib ${esc(prov.package_version || "")} · scenario hash <code>${esc(prov.scenario_hash || job.scenario_hash || "")}</code> · created ${esc(prov.created || "")}</p>
 ${table((prov.steps || []).map((s) => ({ step: s.name, parameters: s.parameters })))}

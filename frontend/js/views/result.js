@@ -7,6 +7,7 @@ import { plotly } from "../plotly-loader.js";
 import { plotGroups, fetchGroup, buildPlot, GROUP_TITLES, isTimeGroup } from "./resultdata.js";
 import { buildReport } from "./report.js";
 import { measuredChannels } from "./uploads.js";
+import { diagnosisHeadline } from "./diagnosis.js";
 
 const DISPLAY_POINTS = 4000;
 const FULL_POINTS = 200_000; // the service's largest max_points
@@ -68,7 +69,7 @@ export async function renderResult(box, job, manifest) {
     reportBtn.disabled = true;
     announce("Building the report…");
     try {
-      saveFile(`trackvib-${job.id}-report.html`, await buildReport(job, manifest, figures), "text/html");
+      saveFile(`trackvib-${job.id}-report.html`, await buildReport(job, manifest, figures, { headline }), "text/html");
       announce("Report saved.");
     } catch (err) { announce(`Report failed: ${err.message}`, "bad"); }
     reportBtn.disabled = false;
@@ -76,9 +77,14 @@ export async function renderResult(box, job, manifest) {
 
   // ---------------------------------------------------------------- numbers
   const info = manifest.info || {};
-  if (typeof info.summary === "string" && info.summary) {
+  let headline = null;
+  if (manifest.kind === "diagnose") {
+    // what was wrong and how much better the extended model is, before anything else
+    headline = diagnosisHeadline(manifest, { jobId: job.id });
+    box.prepend(headline);
+  } else if (typeof info.summary === "string" && info.summary) {
     box.append(el("div", { class: "card finding", id: "summary", role: "note" },
-      el("strong", {}, manifest.kind === "diagnose" ? `Named cause: ${info.top_cause ?? (info.causes || [])[0] ?? "–"}. ` : "Summary: "), info.summary));
+      el("strong", {}, "Summary: "), info.summary));
   }
   const warn = manifest.warnings || [];
   if (warn.length) box.append(el("div", { class: "warning", role: "note" }, el("strong", {}, "Warnings of the run"), el("ul", {}, warn.map((w) => el("li", {}, w)))));

@@ -7,8 +7,9 @@ import { plotSpectrum } from "../plots/spectrum.js";
 import { plotThirdOctave, referenceOf } from "../plots/third_octave.js";
 import { plotAttenuation } from "../plots/attenuation.js";
 import { plotTransfer } from "../plots/transfer.js";
-import { plotResidual, plotEvidence, plotBeforeAfter } from "../plots/diagnosis.js";
+import { plotResidual, plotEvidence, plotBeforeAfter, plotDiagnosisLines } from "../plots/diagnosis.js";
 import { plotLines } from "../plots/lines.js";
+import { notClaimedReason } from "./diagnosis.js";
 
 export const GROUP_ORDER = ["accelerogram", "velocity", "displacement", "force", "spectrum", "third_octave", "attenuation", "transfer", "diagnosis", "sweep"];
 export const GROUP_TITLES = {
@@ -150,21 +151,35 @@ export function buildPlot(group, items, manifest, extra = {}) {
   };
 }
 
+/** Titles of the diagnosis' secondary figures, by the abscissa they share. */
+function diagnosisTitle(axisName, role) {
+  if (/third_octave_f$/.test(axisName)) return `One-third-octave levels, ${role}: measured, nominal, extended`;
+  if (/coherence_f$/.test(axisName)) return `Coherence of measured and model, ${role}`;
+  if (/^evidence\.spectrum/.test(axisName)) return "Evidence: level difference measured − nominal model";
+  if (/^passage\d+\.time$/.test(axisName)) return "Evidence: impulses in the residual (high-passed envelope, calibration passage)";
+  return axisName;
+}
+
 function buildDiagnosis(items, manifest) {
   const info = manifest.info || {};
+  const metrics = manifest.metrics || {};
   const timeOf = (it) => (it.meta.axisMeta?.quantity || "") === "time" || /time$/.test(it.meta.axis || "");
   const timed = items.filter(timeOf);
   // the before/after is shown on the last passage: with two or more, the one the fit did not see
   const bases = [...new Set(timed.filter(({ meta }) => !/^evidence\./.test(meta.name)).map(({ meta }) => meta.axis))].sort();
   const first = bases[bases.length - 1];
   const prefix = first ? first.split(".")[0] : "";
+  const role = bases.length > 1 ? `validation ${prefix.replace(/(\d+)$/, " $1")} (not used in the fit)` : `${prefix.replace(/(\d+)$/, " $1")}`;
   const onFirst = timed.filter((it) => it.meta.axis === first);
   const residual = onFirst.filter(({ meta }) => /residual/i.test(meta.name)).map(({ meta, s }) => ({ t: s.x, y: s.y, unit: meta.unit, label: label(meta) }));
   const pick = (re) => onFirst.find(({ meta }) => !/residual|envelope/i.test(meta.name) && re.test(`${meta.name} ${meta.label || ""}`));
   const measured = pick(/measured/i), before = pick(/baseline|before|nominal/i), after = pick(/extended|after|calibrated/i);
-  // evidence for each candidate cause: its validated gain (info.findings), else a score in info.evidence
-  let evidence = (info.findings || []).map((f) => ({ name: f.cause, score: Number(f.gain_pct ?? f.combined_gain_pct ?? 0) }));
-  let evidenceLabel = "Validated gain [%]";
+  // every candidate cause with its validated gain on its own misfit, claimed or not and why
+  let evidence = (info.findings || []).map((f) => ({
+    name: f.cause, score: Number(f.gain_pct ?? f.combined_gain_pct ?? 0), claimed: Boolean(f.claimed), metric: f.metric,
+    threshold: Number.isFinite(f.min_gain_pct) ? f.min_gain_pct : undefined, reason: notClaimedReason(f),
+  }));
+  let evidenceLabel = "Validated gain on the cause's own misfit [%]";
   if (!evidence.length && info.evidence && typeof info.evidence === "object") {
     evidence = Object.entries(info.evidence).filter(([, v]) => v && typeof v.score === "number").map(([name, v]) => ({ name, score: v.score }));
     evidenceLabel = "Evidence score [–]";
@@ -172,16 +187,20 @@ function buildDiagnosis(items, manifest) {
   const cause = info.top_cause ?? (info.causes || [])[0];
   const acc = (info.accepted || [])[0];
   const gain = acc ? acc.gain_pct : undefined;
+  const m = (k) => (Number.isFinite(metrics[k]) ? metrics[k] : undefined);
   const parts = [];
-  if (residual.length) parts.push((gd) => plotResidual(gd, { residual }));
-  if (evidence.length) parts.push((gd) => plotEvidence(gd, { evidence, cause, axisLabel: evidenceLabel }));
   if (measured || before || after) {
     const ref = (measured || before || after).s;
     parts.push((gd) => plotBeforeAfter(gd, {
-      beforeAfter: { t: ref.x, measured: measured?.s.y, before: before?.s.y, after: after?.s.y, unit: (measured || before || after).meta.unit, quantity: "Acceleration", axisUnit: ref.axisUnit || "s" },
-      gain, gainLabel: "validated gain [%]",
+      beforeAfter: {
+        t: ref.x, measured: measured?.s.y, before: before?.s.y, after: after?.s.y, unit: (measured || before || after).meta.unit, quantity: "Acceleration", axisUnit: ref.axisUnit || "s",
+        rmsdBefore: m(`${prefix}.baseline.rmsd [-]`), rmsdAfter: m(`${prefix}.extended.rmsd [-]`), passage: role[0].toUpperCase() + role.slice(1),
+      },
+      gain, gainLabel: "validated gain",
     }));
   }
+  if (residual.length) parts.push((gd) => plotResidual(gd, { residual, title: `Residual (measured − model, band-passed), ${role}` }));
+  if (evidence.length) parts.push((gd) => plotEvidence(gd, { evidence, cause, axisLabel: evidenceLabel }));
   // the rest (band levels, coherence, evidence spectra): one line plot per abscissa
   const used = new Set([...onFirst.filter(({ meta }) => /residual/i.test(meta.name)), measured, before, after].filter(Boolean));
   const rest = new Map();
@@ -193,13 +212,13 @@ function buildDiagnosis(items, manifest) {
     rest.get(key).push(it);
   }
   for (const group of rest.values()) {
-    const m = group[0].meta;
-    const freq = (m.axisMeta?.quantity || "") === "frequency";
-    parts.push((gd) => plotLines(gd, {
-      traces: group.map(({ meta, s }) => ({ label: label(meta), x: s.x, y: s.y })),
-      xTitle: `${cap(m.axisMeta?.quantity || m.axis || "index")} [${prettyUnitLocal(m.axisMeta?.unit)}]`,
-      yTitle: `${cap(m.quantity)} [${m.unit && m.unit !== "-" ? m.unit : "–"}]`,
-      title: m.axis ? m.axis.replace(/_f$|_frequency$/, "") : "", xType: freq ? "log" : "linear",
+    const mt = group[0].meta;
+    const freq = (mt.axisMeta?.quantity || "") === "frequency";
+    parts.push((gd) => plotDiagnosisLines(gd, {
+      traces: group.map(({ meta, s }) => ({ name: meta.name, label: meta.label || (/^evidence\./.test(meta.name) ? meta.name.replace(/^evidence\./, "").replace(/_/g, " ") : ""), x: s.x, y: s.y })),
+      xTitle: `${cap(mt.axisMeta?.quantity || mt.axis || "index")} [${prettyUnitLocal(mt.axisMeta?.unit)}]`,
+      yTitle: `${cap(mt.quantity)} [${mt.unit && mt.unit !== "-" ? mt.unit : "–"}]`,
+      title: mt.axis ? diagnosisTitle(mt.axis, role) : "", xType: freq ? "log" : "linear",
     }));
   }
   return { kind: "diagnosis", parts, cause, gain, summary: info.summary, draw: (gd) => drawParts(gd, parts) };
