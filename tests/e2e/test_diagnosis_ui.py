@@ -1,0 +1,199 @@
+"""A diagnosis driven end to end in the dashboard, as a user would do it.
+
+Two measured passages are made in the truth world of the diagnosis tests (a 5 cm flat hidden
+on the second axle, random roughness, sensor noise; tests/diagnosis/truth_world.py, read only),
+written as CSV files (time column, one column per channel, units in the header) with the
+surveyed rail profile, uploaded through the Uploads page's file input, and diagnosed from the
+Run page (the nominal scenario opened from its JSON file, analysis ``diagnose``, the passages
+naming the uploads). The test then checks what a person sees on the result: the named cause
+in words with its parameter, the validated gain, RMSD before/after on the calibration and the
+validation passage, the overlay of measured, nominal and extended model, and the extended
+scenario as a download. One bad input (a CSV without units) must be refused on the page with
+a message naming the problem.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.diagnosis import truth_world as tw
+from tests.e2e.conftest import shot
+from tests.e2e.test_dashboard import wait_succeeded
+
+pytestmark = pytest.mark.e2e
+
+SHOTS = Path("/tmp/shots")
+HIDDEN = tw.Hidden(flat=(1, 0.05, 1.0))  # axle index 1, flat length 5 cm, phase 1 m (as tests/diagnosis/test_diagnose_cli.py)
+SEED = 3
+
+
+def _write_passage(path: Path, rec) -> None:
+    t = rec.t0 + np.arange(rec.data.size) / rec.fs
+    path.write_text(f"time [s],{rec.channel} [m/s^2]\n" + "\n".join(f"{a:.9g},{b:.9g}" for a, b in zip(t, rec.data)) + "\n")
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    d = tmp_path_factory.mktemp("diag-ui")
+    scn, passages = tw.make_passages(HIDDEN, seed=SEED)
+    (d / "nominal.json").write_text(scn.model_dump_json(indent=1))
+    files = []
+    for i, p in enumerate(passages):
+        f = d / f"diag-passage{i}-{p['reported_speed']:g}ms.csv"
+        _write_passage(f, p["records"][0])
+        files.append(f)
+    prof = passages[0]["rail_profile"]
+    pf = d / "diag-survey-10mm.csv"
+    pf.write_text("position [m],elevation [m]\n" + "\n".join(f"{x:.9g},{z:.9g}" for x, z in zip(prof.position, prof.elevation)) + "\n")
+    bad = d / "diag-passage-no-units.csv"
+    bad.write_text("time,sleeper0\n" + "\n".join(f"{k / 4096:.9g},{np.sin(k / 10):.6g}" for k in range(400)) + "\n")
+    return {"dir": d, "files": files, "profile": pf, "bad": bad, "passages": passages, "nominal": d / "nominal.json"}
+
+
+def _diagnosis_figures(page) -> list[dict]:
+    """The figures of the diagnosis group, in page order: traces (name, finite points, colour),
+    panel annotations and the bar chart's categories and colours."""
+    return page.evaluate("""() => [...document.querySelectorAll('#plot-diagnosis .js-plotly-plot')].map(g => ({
+        title: (g._fullLayout.title && g._fullLayout.title.text) || '',
+        annotations: (g._fullLayout.annotations || []).map(a => a.text),
+        traces: g.data.map(t => ({name: t.name, type: t.type, y: (t.y || []).map(String),
+                                  points: (t.x || []).filter(v => v !== null && Number.isFinite(Number(v))).length,
+                                  colours: t.marker && Array.isArray(t.marker.color) ? t.marker.color : null})),
+    }))""")
+
+
+def test_diagnosis_from_uploads_names_the_flat_and_shows_the_gain(page, service, site):
+    t_start = time.monotonic()
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.goto(service.url + "/#/uploads")
+    page.wait_for_selector("#dropzone")
+    # ---- the two passages and the survey, through the file input
+    page.set_input_files("#upload-file", [str(f) for f in site["files"]])
+    page.wait_for_function("() => document.querySelectorAll('.upload-line.ok').length >= 2", timeout=30_000)
+    page.select_option("#upload-kind", "profile")
+    page.set_input_files("#upload-file", str(site["profile"]))
+    page.wait_for_function("() => document.querySelectorAll('.upload-line.ok').length >= 3", timeout=30_000)
+    # the cards of this page's uploads (other tests of the session upload files of their own)
+    cards = page.evaluate("""() => Object.fromEntries([...document.querySelectorAll('article.upload.fresh')]
+        .map(a => [a.querySelector('h2').firstChild.textContent.trim(), {id: a.dataset.id, meta: a.querySelector('.upload-meta').textContent}]))""")
+    for f in site["files"]:
+        assert "sleeper0" in cards[f.name]["meta"] and "fs 4096 Hz" in cards[f.name]["meta"] and "m/s²" in cards[f.name]["meta"], cards[f.name]
+    assert set(cards) == {f.name for f in site["files"]} | {site["profile"].name}, cards
+    n_survey = len(site["passages"][0]["rail_profile"].position)
+    assert f"profile: {n_survey} points" in cards[site["profile"].name]["meta"], cards[site["profile"].name]
+    ids = {name: c["id"] for name, c in cards.items()}
+    # ---- a bad input: no units in the header -> refused on the page, naming the column and the unit
+    page.select_option("#upload-kind", "measurement")
+    page.set_input_files("#upload-file", str(site["bad"]))
+    refused = page.wait_for_selector(".upload-line.refused")
+    why = refused.inner_text()
+    assert f"{site['bad'].name} refused" in why and "'time'" in why and "unit is missing" in why, why
+    assert "Traceback" not in why
+    assert site["bad"].name not in cards and page.locator(f"article.upload h2:has-text('{site['bad'].name}')").count() == 0
+    shot(page, "diag-uploads")
+    # ---- the diagnosis, from the Run page: the nominal scenario from its file, analysis `diagnose`
+    page.goto(service.url + "/")
+    page.wait_for_selector("[data-path='speed'] input")
+    page.set_input_files("#scenario-file", str(site["nominal"]))
+    page.wait_for_function("() => document.querySelector('#preset-desc').textContent.startsWith('Opened nominal.json')")
+    page.select_option("#f-analysis", "diagnose")
+    passages = [{"measurement_id": ids[f.name], "reported_speed": p["reported_speed"], "first_axle_time": round(float(p["first_axle_time"]), 6),
+                 "rail_profile_id": ids[site["profile"].name]} for f, p in zip(site["files"], site["passages"])]
+    page.fill("[data-path='analysis.passages'] textarea", json.dumps(passages))
+    # one greedy round (as tests/diagnosis do): every cause of the catalogue is still fitted and ranked
+    page.fill("[data-path='analysis.options'] textarea", json.dumps({"max_causes": 1}))
+    t_submit = time.monotonic()
+    page.click("#submit")
+    page.wait_for_url("**/#/job/*")
+    wait_succeeded(page, timeout=120_000)
+    t_done = time.monotonic()
+    job_id = page.url.rsplit("/", 1)[-1]
+    res = service.api("GET", f"/jobs/{job_id}/result").json()
+    assert res["kind"] == "diagnose"
+    acc = res["info"]["accepted"]
+    assert [a["cause"] for a in acc] == ["wheel_flat"], res["info"]["summary"]
+    flat = acc[0]
+
+    # ---- what a person sees first: the cause in words, its parameters, the validated gain
+    head = page.locator("#diagnosis-headline")
+    assert head.count() == 1, "the result page shows no diagnosis headline"
+    assert head.get_attribute("data-cause") == "wheel_flat"
+    assert page.inner_text("#diag-cause").startswith("Wheel flat")
+    params = page.inner_text("#diagnosis-headline .diag-params")
+    length_mm = float(params.split("flat of ", 1)[1].split(" mm", 1)[0])
+    assert length_mm == pytest.approx(flat["parameters"]["length_m"] * 1e3, rel=2e-3), params  # shows the fitted value
+    true_axle, true_len = HIDDEN.flat[0], HIDDEN.flat[1]
+    assert 0.5 <= length_mm / (true_len * 1e3) <= 2.0, params  # within the diagnosis tests' tolerance (factor 2)
+    assert f"(axle index {true_axle})" in params and "2nd axle" in params, params
+    gain_txt = page.inner_text("#diag-gain")
+    shown_gain = float(page.get_attribute("#diag-gain", "data-gain"))
+    assert shown_gain == pytest.approx(flat["gain_pct"], abs=0.05) and shown_gain >= flat["min_gain_pct"]
+    assert f"{flat['gain_pct']:.1f} % better" in gain_txt, gain_txt
+    assert f"{flat['validation_time_before']:.3g} → {flat['validation_time_after']:.3g}" in gain_txt, gain_txt
+    # RMSD before/after on the calibration and the validation passage, as the service computed them
+    rows = page.evaluate("""() => [...document.querySelectorAll('#diag-rmsd tbody tr')].map(r => ({
+        p: r.dataset.passage, cells: [...r.cells].map(c => c.textContent)}))""")
+    assert [r["p"] for r in rows] == ["0", "1"]
+    assert "calibration" in rows[0]["cells"][1] and "validation" in rows[1]["cells"][1]
+    for r in rows:
+        b, a = res["metrics"][f"passage{r['p']}.baseline.rmsd [-]"], res["metrics"][f"passage{r['p']}.extended.rmsd [-]"]
+        assert float(r["cells"][2]) == pytest.approx(b, rel=2e-3) and float(r["cells"][3]) == pytest.approx(a, rel=2e-3)
+        assert a < b and r["cells"][4].startswith("−"), r  # the extended model is closer on both passages
+    assert "validated on passage 1" in page.inner_text("#diag-split")
+    assert page.inner_text("#diag-unexplained").startswith("Unexplained residual: none")
+
+    # ---- the evidence plots, drawn with data
+    figs = _diagnosis_figures(page)
+    ba = figs[0]
+    names = [t["name"] for t in ba["traces"]]
+    assert {"measured", "nominal model", "extended model"} <= set(names), names
+    assert all(t["points"] > 1000 for t in ba["traces"]), [(t["name"], t["points"]) for t in ba["traces"]]
+    assert "Validation passage 1" in ba["title"] and f"{flat['gain_pct']:.1f} %" in ba["title"]
+    assert any(f"RMSD {res['metrics']['passage1.baseline.rmsd [-]']:.3g}" in a for a in ba["annotations"])
+    assert any(f"RMSD {res['metrics']['passage1.extended.rmsd [-]']:.3g}" in a for a in ba["annotations"])
+    assert any("Residual" in f["title"] and sum(t["points"] for t in f["traces"]) > 1000 for f in figs)
+    bars = next(f for f in figs if f["title"].startswith("Validated gain per candidate cause"))
+    cats = [y.split(" <span")[0] for y in bars["traces"][0]["y"]]
+    assert set(cats) == {f["cause"] for f in res["info"]["findings"]} and len(cats) == 9
+    claimed = {c for c, col in zip(cats, bars["traces"][0]["colours"]) if col == "#D55E00"}
+    assert claimed == {"wheel_flat"}
+    verdicts = dict(zip(cats, bars["annotations"]))  # one verdict per bar, in the same order
+    assert verdicts["wheel_flat"] == f"<b>{flat['gain_pct']:.1f} % — claimed</b>", verdicts
+    assert all("— claimed" not in v for c, v in verdicts.items() if c != "wheel_flat"), verdicts
+    assert len(figs) >= 5 and all(f["traces"] and all(t["points"] > 0 for t in f["traces"]) for f in figs)
+
+    # ---- the extended scenario: downloadable, valid, with the fitted flat written in
+    with page.expect_download() as d:
+        page.click("#download-extended")
+    assert d.value.suggested_filename.endswith("-extended-" + job_id + ".json")
+    ext = json.loads(Path(d.value.path()).read_text())
+    from solvers.config import Scenario
+    Scenario.model_validate(ext)  # ready to rerun
+    wf = ext["defects"]["wheel_flats"]
+    assert len(wf) == 1 and wf[0]["axle"] == flat["parameters"]["axle"] and wf[0]["length"] == pytest.approx(flat["parameters"]["length_m"])
+    # ---- screenshots: the first screen, the whole page, the headline with the before/after figure
+    page.evaluate("document.activeElement && document.activeElement.blur()")
+    page.mouse.move(0, 0)
+    page.evaluate("window.scrollTo(0, 0)")
+    page.screenshot(path=str(SHOTS / "diagnosis-result-top.png"))
+    page.screenshot(path=str(SHOTS / "diagnosis-result-full.png"), full_page=True)
+    top = page.locator("#diagnosis-headline").bounding_box()
+    fig0 = page.locator("#plot-diagnosis .plot.sub").first.bounding_box()
+    sy = page.evaluate("window.scrollY")
+    page.screenshot(path=str(SHOTS / "diagnosis-result.png"), full_page=True,
+                    clip={"x": 0, "y": top["y"] + sy - 12, "width": 1280, "height": fig0["y"] + fig0["height"] - top["y"] + 24})
+
+    # the shareable HTML report starts with the same headline (without its buttons)
+    with page.expect_download(timeout=60_000) as d:
+        page.click("#download-report")
+    html = Path(d.value.path()).read_text(encoding="utf-8")
+    card = html.split('id="diagnosis-headline"', 1)[1].split("<h2>Provenance</h2>", 1)[0]
+    assert "Wheel flat" in card and f"{flat['gain_pct']:.1f} % better" in card and "<button" not in card
+    job = service.api("GET", f"/jobs/{job_id}").json()
+    print(f"diagnosis UI test: uploads and form {t_submit - t_start:.1f} s, job and result page {t_done - t_submit:.1f} s, "
+          f"{time.monotonic() - t_start:.1f} s in all; job {job.get('created_at')} -> {job.get('started_at')} -> {job.get('finished_at')}")
+
