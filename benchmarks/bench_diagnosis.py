@@ -28,7 +28,7 @@ def main(n_seeds: int = 5, causes=None):
     print(f"{'cause':22s} {'detected':>9s} {'params ok':>9s} {'gain %':>14s} {'t_sim s':>8s} {'t_diag s':>8s}  parameter errors")
     for cause in causes:
         hits = ok = 0
-        gains, tsim, tdiag, errs = [], [], [], []
+        gains, tsim, tdiag, errs, misses = [], [], [], [], []
         for seed in range(n_seeds):
             rng = np.random.default_rng([7000 + seed, (CAUSES + ("none",)).index(cause)])
             hidden = draw(cause, rng)
@@ -39,6 +39,8 @@ def main(n_seeds: int = 5, causes=None):
             res = diagnose(scn, ps, options={"max_causes": 1})
             tdiag.append(time.perf_counter() - t)
             top = res.info["top_cause"]
+            if top != cause:
+                misses.append((seed, _truth_params(cause, hidden) if cause != "none" else {}, top))
             if top == cause:
                 hits += 1
                 if cause != "none":
@@ -49,7 +51,9 @@ def main(n_seeds: int = 5, causes=None):
                     ok += good
                     errs.append({k: round(row["parameters"][k] / truth[k] - 1, 3) if truth[k] else row["parameters"][k] for k in TOL[cause]})
         g = f"{np.mean(gains):5.1f} ± {np.std(gains):4.1f}" if gains else "     -"
-        print(f"{cause:22s} {hits:4d}/{n_seeds:<4d} {ok:4d}/{max(hits, 1):<4d} {g:>14s} {np.mean(tsim):8.1f} {np.mean(tdiag):8.1f}  {errs}")
+        print(f"{cause:22s} {hits:4d}/{n_seeds:<4d} {ok:4d}/{max(hits, 1):<4d} {g:>14s} {np.mean(tsim):8.1f} {np.mean(tdiag):8.1f}  {errs}", flush=True)
+        for seed, truth, top in misses:
+            print(f"{'':22s} missed seed {seed}: hidden {truth}, top cause {top}", flush=True)
 
 
 if __name__ == "__main__":

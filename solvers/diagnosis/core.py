@@ -492,6 +492,28 @@ def fit_cause(cause: str, ctx: Ctx, base: Extension, ev: dict) -> Fit:
             if best is None or r.cost < best.cost:
                 best = r
         X, d, h = float(best.x[0]), math.exp(best.x[1]), float(best.x[2])
+        # the misfit is sharp and many-valued in the half-length: the kinks at X ± h give the
+        # secondary impacts (a 5 cm error in a kink shifts them by a period of the track's
+        # response), and least squares from h = 0.4 m stops in the nearest valley (0.43 for a
+        # 0.33 m dip, 1.25 m from the sensor: no validated gain). Scan h in 1 cm steps with
+        # the depth by linear least squares (the response is linear in it), then refine.
+        v0 = _misfit_vectors(ctx, base, kind)
+        scan_h = []
+        for hh in np.arange(0.10, 1.0001, 0.01):
+            u = v0 - _misfit_vectors(ctx, base.merged(Extension(joints=((X, 1e-3, hh),))), kind)
+            uu = float(u @ u)
+            sc = float(v0 @ u) / uu if uu > 0 else 0.0
+            if sc > 0:
+                scan_h.append((float(np.sum((v0 - sc * u) ** 2)), hh, sc * 1e-3))
+        if scan_h:
+            val_h, hh, dd = min(scan_h)
+            if val_h < 2 * best.cost:
+                fun = lambda z: _misfit_vectors(ctx, base.merged(Extension(joints=((z[0], math.exp(z[1]), z[2]),))), kind)  # noqa: E731
+                r = optimize.least_squares(fun, [X, math.log(min(max(dd, 2e-5), 4e-3)), hh],
+                                           bounds=([X - 0.02, math.log(1e-5), max(hh - 0.03, 0.05)], [X + 0.02, math.log(5e-3), hh + 0.03]),
+                                           max_nfev=40, diff_step=[1e-4, 1e-2, 1e-3])
+                if r.cost < best.cost:
+                    X, d, h = float(r.x[0]), math.exp(r.x[1]), float(r.x[2])
         d = _energy_matched_amplitude(ctx, base, lambda a: Extension(joints=((X, a, h),)), d)
         return Fit(cause, Extension(joints=((X, d, h),)), {"position_m": X, "depth_m": d, "half_length_m": h})
     if cause == "wheel_flat":
