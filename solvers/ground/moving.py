@@ -42,13 +42,12 @@ def _delay_sum(tau, dw, n):
     return acc.ravel()[:n]
 
 
-def _cubic_local(xn, yn, x):
-    """Cubic Lagrange interpolation through the four solved bins around each ``x``.
+def _lagrange4(xn, x):
+    """Stencils and weights of the cubic Lagrange interpolation through four solved bins.
 
-    ``xn`` (n ≥ 4,) sorted integers, ``yn`` (nout, n); the stencil is the two nodes either
-    side of x, shifted inwards at the ends (at a node the weights are exactly 0, 1, 0, 0).
-    Applied as a sparse matrix with four weights per row: one compiled product, no
-    temporaries of the size of the output per stencil point.
+    ``xn`` (n ≥ 4,) sorted integers; for each ``x`` the stencil is the two nodes either side
+    of it, shifted inwards at the ends: nodes i … i+3 with weights W (len(x), 4). At a node
+    the weights are exactly 0, 1, 0, 0 (the factor x − x_j is an exact zero).
     """
     x = np.asarray(x)
     i = np.clip(np.searchsorted(xn, x) - 2, 0, xn.size - 4)
@@ -63,16 +62,34 @@ def _cubic_local(xn, yn, x):
                 num = num * d[m]
                 den = den * (X[j] - X[m])
         W[:, j] = num / den
-    S = csr_matrix((W.ravel(), (i[:, None] + np.arange(4)).ravel(), np.arange(0, 4 * x.size + 1, 4)),
-                   shape=(x.size, xn.size))
-    return np.ascontiguousarray((S @ yn.T).T)
+    return i, W
 
 
-def _cubic_fill(xn, yn, lo, hi):
-    """All bins lo…hi: the solved ones ``xn`` exactly, the others by :func:`_cubic_local`."""
-    if xn.size == hi - lo + 1:
-        return yn
-    return _cubic_local(xn, yn, np.arange(lo, hi + 1))
+def _cubic_local(xn, yn, x):
+    """Values (nout, len(x)) of the local cubic of :func:`_lagrange4` through ``yn`` (nout, n)."""
+    i, W = _lagrange4(xn, x)
+    out = 0.0
+    for j in range(4):
+        out = out + yn[:, i + j] * W[:, j]
+    return out
+
+
+def _fill_sum(parts, p_first, p_last):
+    """Σ over lines of coef · (local cubic through the line's solved bins), on p_first…p_last.
+
+    ``parts``: per line (nodes, values (nout, n), coef, p_hi), the line covering
+    p_first…p_hi. Each line is a sparse matrix with four weights per row times its node
+    values: one compiled product per line instead of numpy temporaries of the size of the
+    spectrum per stencil point (that fill was a quarter of the passage time).
+    """
+    out = np.zeros((p_last - p_first + 1, parts[0][1].shape[0]), complex)
+    for xn, yn, coef, hi in parts:
+        n = hi - p_first + 1
+        i, W = _lagrange4(xn, np.arange(p_first, hi + 1))
+        S = csr_matrix((W.ravel(), (i[:, None] + np.arange(4)).ravel(), np.arange(0, 4 * n + 1, 4)),
+                       shape=(n, xn.size))
+        out[:n] += S @ (coef * yn).T
+    return out.T
 
 
 def _adaptive_lines(fun, ranges, weight, tol, seed=(), seed_values=None, s0=256, s_min=8):
@@ -90,7 +107,8 @@ def _adaptive_lines(fun, ranges, weight, tol, seed=(), seed_values=None, s0=256,
     the local cubic through the solved bins around them (the tested midpoint is then one of
     them: the test bounds the error of a coarser stencil than the one used).
 
-    Returns (list of (nout, p_hi − p_lo + 1) arrays, number of bins solved here).
+    Returns (solved bins per line, their values (nout, n) per line, number of bins solved
+    here); :func:`_fill_sum` interpolates the rest.
     """
     seed = np.asarray(seed, dtype=int)
     nodes, vals, plist, ntest, left, right = [], [], [], [], [], []
@@ -167,8 +185,7 @@ def _adaptive_lines(fun, ranges, weight, tol, seed=(), seed_values=None, s0=256,
                 test(i, pn[:k], vn[:, :k])
             if pn.size > k:
                 merge(i, pn[k:], vn[:, k:])
-    out = [_cubic_fill(p, v, lo, hi) for (lo, hi), p, v in zip(ranges, nodes, vals)]
-    return out, int(nsolved)
+    return nodes, vals, int(nsolved)
 
 
 def _check_common(speed, fs, duration, harmonics, axle_positions):
@@ -327,7 +344,7 @@ def spectral_passage(transfer: Callable, speed: float, fs: float, duration: floa
         return res
 
     ranges = [(p_first, p_cut[i]) for i in active]
-    if adaptive:
+    if adaptive and active:
         c_abs = np.array([abs(lines[i][0]) for i in active])
 
         def weight(j, pp):
@@ -341,17 +358,21 @@ def spectral_passage(transfer: Callable, speed: float, fs: float, duration: floa
                 kq = wpr / V
                 v = v - singular[0][:, None] * (np.exp(-singular[1] * kq) / kq)[None, :]
             seed_vals.append(v)
-        Hs, nsolved = _adaptive_lines(fun, ranges, weight, interp_tol, seed=probes,
-                                      seed_values=seed_vals)
+        pn, vn, nsolved = _adaptive_lines(fun, ranges, weight, interp_tol, seed=probes,
+                                          seed_values=seed_vals)
         nsolved += probes.size * len(lines)
-    else:
+        cl = [lines[i][0] * np.exp(1j * lines[i][1] * x_sensor / V) for i in active]
+        hi_all = max(p_cut[i] for i in active)
+        Y[:, p_first:hi_all + 1] += _fill_sum(
+            [(pn[j], vn[j], cl[j], p_cut[i]) for j, i in enumerate(active)], p_first, hi_all)
+    elif active:
         pl = [np.arange(lo, hi + 1) for lo, hi in ranges]
         Hv = fun(np.concatenate([np.full(p.size, j) for j, p in enumerate(pl)]), np.concatenate(pl))
         Hs = np.split(Hv, np.cumsum([p.size for p in pl])[:-1], axis=1)
         nsolved = sum(p.size for p in pl)
-    for j, i in enumerate(active):
-        coef, wb = lines[i]
-        Y[:, p_first:p_cut[i] + 1] += (coef * np.exp(1j * wb * x_sensor / V)) * Hs[j]
+        for j, i in enumerate(active):
+            coef, wb = lines[i]
+            Y[:, p_first:p_cut[i] + 1] += (coef * np.exp(1j * wb * x_sensor / V)) * Hs[j]
     # axles and sensor position are delays (d_a + x0)/V: e^{-iωτ}; the part e^{+iω̄x0/V}
     # of e^{-ikx0} = e^{-i(ω-ω̄)x0/V} went into the line coefficients; window origin t0
     Y *= _delay_sum((ax + x_sensor) / V - t0, 2 * np.pi / T, N // 2 + 1) / (V * T)

@@ -417,13 +417,14 @@ def test_adaptive_evaluation_matches_every_bin(damped):
 def test_adaptive_lines_finds_a_narrow_peak_between_coarse_bins():
     """A Lorentzian one bin wide, placed between the coarse nodes, is found and resolved: its
     1/Δ² tails fail the midpoint test around it (docs §7.2)."""
-    from solvers.ground.moving import _adaptive_lines
+    from solvers.ground.moving import _adaptive_lines, _fill_sum
     p0, g = 1234.3, 0.7
 
     def fun(line, p):
         return (1.0 / (p - p0 + 1j * g) + 1e-3 * np.sin(p / 500.0))[None, :]
 
-    out, n = _adaptive_lines(fun, [(1, 5000)], lambda i, p: np.ones((1, 1, p.size)), 1e-9)
+    nodes, vals, n = _adaptive_lines(fun, [(1, 5000)], lambda i, p: np.ones((1, 1, p.size)), 1e-9)
+    out = _fill_sum([(nodes[0], vals[0], 1.0, 5000)], 1, 5000)
     exact = fun(None, np.arange(1, 5001.0))
     assert n < 2500
-    assert np.max(np.abs(out[0] - exact)) < 1e-6 * np.max(np.abs(exact))
+    assert np.max(np.abs(out - exact)) < 1e-6 * np.max(np.abs(exact))
