@@ -124,7 +124,7 @@ def main():
             tot = max(tot, ct)
         if func == "layered_displacements":
             layered += ct
-        if func == "_cubic_local":
+        if func in ("_cubic_local", "_fill_sum"):
             interp += ct
         if "c2r" in func:
             ffts += tt
