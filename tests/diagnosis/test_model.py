@@ -151,3 +151,7 @@ def test_hanging_sleeper_free_limit_follows_the_voided_seat(p):
     # and the supported sleeper moves 2.3× less quasi-statically
     lo_n = signal.sosfiltfilt(sos, fw.run(M.Extension()))
     assert 2.0 < np.std(lo_r[s]) / np.std(lo_n[s]) < 2.6
+    # a rail sensor over the voided seat: statically the rail and the hanging sleeper move together
+    fr = M.Forward(p, replace(pa, location="rail"))
+    lo_rail = signal.sosfiltfilt(sos, fr.run(M.Extension(hanging=(0, 5e-3, 1.0))))
+    assert np.std(lo_rail[s] - lo_r[s]) < 0.05 * np.std(lo_r[s])
