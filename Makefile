@@ -25,7 +25,7 @@ install-test: install
 	  else sudo apt-get update -qq && sudo apt-get install -y -qq chromium; fi; }
 
 test: install-test
-	$(BIN)/python -m pytest -q
+	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q
 
 clean:
 	rm -rf $(VENV) .pytest_cache build *.egg-info

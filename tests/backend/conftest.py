@@ -47,6 +47,7 @@ def free_port() -> int:
 def child_env(**extra) -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), str(HERE), env.get("PYTHONPATH", "")])
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
     env["TRACKVIB_ANALYSIS_MODULES"] = '["jobdouble"]'
     env.update({k: str(v) for k, v in extra.items()})
     return env
@@ -129,6 +130,11 @@ def pg_url():
     eng.dispose()
 
 
+#: the ``dask`` command of the interpreter running the tests (the venv's), whether or not
+#: its bin directory is on PATH (``make test`` calls .venv/bin/python without activating)
+DASK = str(Path(sys.executable).with_name("dask")) if Path(sys.executable).with_name("dask").exists() else "dask"
+
+
 @pytest.fixture(scope="session")
 def dask_cluster(tmp_path_factory):
     """Real ``dask scheduler`` + two ``dask worker --nthreads 1`` processes on loopback."""
@@ -136,12 +142,12 @@ def dask_cluster(tmp_path_factory):
     port = free_port()
     addr = f"tcp://127.0.0.1:{port}"
     env = child_env()
-    procs = [subprocess.Popen(["dask", "scheduler", "--host", "127.0.0.1", "--port", str(port),
+    procs = [subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--no-dashboard"], env=env, cwd=ROOT, stdout=open(tmp / "sched.log", "wb"),
                               stderr=subprocess.STDOUT, start_new_session=True)]
     time.sleep(1.5)
     for i in range(2):
-        procs.append(subprocess.Popen(["dask", "worker", addr, "--nthreads", "1", "--nworkers", "1",
+        procs.append(subprocess.Popen([DASK, "worker", addr, "--nthreads", "1", "--nworkers", "1",
                                        "--host", "127.0.0.1", "--no-dashboard", "--name", f"w{i}"],
                                       env=env, cwd=ROOT, stdout=open(tmp / f"worker{i}.log", "wb"),
                                       stderr=subprocess.STDOUT, start_new_session=True))
