@@ -405,16 +405,22 @@ def spectral_passage(transfer: Callable, speed: float, fs: float, duration: floa
             a2 = a * a
             vt = V * t
             prod = np.ones(n_out)
+            xi, q, ir2, w = (np.empty(n_out) for _ in range(4))   # in place: no temporaries
             for n_ax, d in enumerate(ax):
-                xi = vt - (x_sensor + d)
-                q = a2 + xi * xi
-                ir2 = 1.0 / q
+                np.subtract(vt, x_sensor + d, out=xi)
+                np.multiply(xi, xi, out=q)
+                q += a2
+                np.divide(1.0, q, out=ir2)
                 prod *= q                      # Σ ln q = ln Π q: one log per 16 axles
                 if n_ax % 16 == 15:            # (q ≤ a² + ξ², 16 factors stay far from overflow)
                     s_log += np.log(prod)
                     prod[:] = 1.0
-                s_v += xi * ir2
-                s_a += ir2 * (2 * a2 * ir2 - 1.0)   # (a² − ξ²)/q² = 2a²/q² − 1/q
+                np.multiply(xi, ir2, out=w)
+                s_v += w
+                np.multiply(ir2, 2 * a2, out=w)   # (a² − ξ²)/q² = 2a²/q² − 1/q
+                w -= 1.0
+                w *= ir2
+                s_a += w
                 if odd:
                     s_at += np.arctan(xi / a)
                     s_v1 += ir2
