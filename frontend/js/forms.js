@@ -120,10 +120,13 @@ function pathId(path) { return "f-" + (path.length ? path.join("-") : "root").re
  *   f.showServerErrors(detail);     // pydantic 422 detail → messages beside the fields
  */
 export class SchemaForm {
-  constructor(schema, container, { onChange } = {}) {
+  constructor(schema, container, { onChange, widgets } = {}) {
     this.root = schema;
     this.container = container;
     this.onChange = onChange || (() => {});
+    // dotted path → function(form, {path, schema, key, depth, required}) returning a node to
+    // use instead of the generated widget, or null to keep it (views/passages.js uses it)
+    this.widgets = widgets || {};
     this.data = defaultFor(schema, schema) || {};
     this.fields = new Map(); // pathKey → {check(), errNode, input, path}
     this.render();
@@ -156,8 +159,18 @@ export class SchemaForm {
     this.container.append(body);
   }
 
+  /** Register a field a custom widget renders, so validate(), the summary and 422 mapping reach it. */
+  registerField(key, { check, errNode, input, wrap }) { this.fields.set(key, { check, errNode, input, wrap, path: key.split(".") }); }
+  /** Forget the fields under a dotted prefix (a custom widget re-rendering its rows). */
+  unregisterPrefix(prefix) { for (const k of [...this.fields.keys()]) if (k === prefix || k.startsWith(prefix + ".")) this.fields.delete(k); }
+
   /** Render the widget of one schema node at `path`. */
   node(s0, path, key, depth, required) {
+    const custom = this.widgets[path.join(".")];
+    if (custom) {
+      const n = custom(this, { path, schema: s0, key, depth, required });
+      if (n) return n;
+    }
     const c = classify(this.root, s0);
     const s = c.s;
     const d = parseDescription(s.description || "");

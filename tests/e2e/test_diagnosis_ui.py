@@ -5,11 +5,11 @@ on the second axle, random roughness, sensor noise; tests/diagnosis/truth_world.
 written as CSV files (time column, one column per channel, units in the header) with the
 surveyed rail profile, uploaded through the Uploads page's file input, and diagnosed from the
 Run page (the nominal scenario opened from its JSON file, analysis ``diagnose``, the passages
-naming the uploads). The test then checks what a person sees on the result: the named cause
+picked in the form's "Measured passages" editor: upload, channel, speed, first-axle time, survey). The test then checks what a person sees on the result: the named cause
 in words with its parameter, the validated gain, RMSD before/after on the calibration and the
 validation passage, the overlay of measured, nominal and extended model, and the extended
-scenario as a download. One bad input (a CSV without units) must be refused on the page with
-a message naming the problem.
+scenario as a download. Bad inputs (a CSV without units; no passage; a speed of 0) must be refused on the page with
+a message naming the problem or the field, and nothing submitted.
 """
 from __future__ import annotations
 
@@ -101,13 +101,67 @@ def test_diagnosis_from_uploads_names_the_flat_and_shows_the_gain(page, service,
     page.set_input_files("#scenario-file", str(site["nominal"]))
     page.wait_for_function("() => document.querySelector('#preset-desc').textContent.startsWith('Opened nominal.json')")
     page.select_option("#f-analysis", "diagnose")
-    passages = [{"measurement_id": ids[f.name], "reported_speed": p["reported_speed"], "first_axle_time": round(float(p["first_axle_time"]), 6),
-                 "rail_profile_id": ids[site["profile"].name]} for f, p in zip(site["files"], site["passages"])]
-    page.fill("[data-path='analysis.passages'] textarea", json.dumps(passages))
-    # one greedy round (as tests/diagnosis do): every cause of the catalogue is still fitted and ranked
-    page.fill("[data-path='analysis.options'] textarea", json.dumps({"max_causes": 1}))
-    t_submit = time.monotonic()
+    # ---- the passages editor: no JSON to type; it starts with one empty passage row
+    page.wait_for_selector("#passages-editor")
+    assert page.locator("[data-path='analysis.passages'] textarea").count() == 0  # the raw JSON field is replaced
+    page.wait_for_function("(ids) => ids.every(id => document.querySelector(`#f-analysis-passages-0-upload option[value='${id}']`))",
+                           arg=[ids[f.name] for f in site["files"]])
+    assert page.locator("#f-analysis-passages-rail_profile_id option[value='%s']" % ids[site["profile"].name]).count() == 1
+    assert page.locator(".passage-row").count() == 1
+    n_jobs = len(service.api("GET", "/jobs").json()["jobs"])
+    # bad input 1: no passage at all -> refused in the page, naming the field, nothing submitted
+    page.click("#f-analysis-passages-0-remove")
+    assert page.locator(".passage-row").count() == 0
     page.click("#submit")
+    assert "At least one measured passage" in page.inner_text("#passages-err")
+    assert "analysis.passages: At least one measured passage" in page.inner_text(".form-errors")
+    assert "Not submitted" in page.inner_text("#submit-message")
+    # the two passages, through the form: upload, channel (from that upload), speed, first-axle time
+    for i, (f, p) in enumerate(zip(site["files"], site["passages"])):
+        page.click("#add-passage")
+        assert page.evaluate("document.activeElement.id") == f"f-analysis-passages-{i}-upload"  # focus goes to the new row
+        page.select_option(f"#f-analysis-passages-{i}-upload", ids[f.name])
+        assert page.eval_on_selector(f"#f-analysis-passages-{i}-channel", "s => [...s.options].map(o => o.value)") == ["sleeper0"]
+        assert page.input_value(f"#f-analysis-passages-{i}-channel") == "sleeper0"
+        page.fill(f"#f-analysis-passages-{i}-speed", f"{p['reported_speed']:g}")
+        kmh = float(format(p["reported_speed"] * 3.6, ".4g"))
+        assert page.inner_text(f"#f-analysis-passages-{i}-kmh") == f"= {kmh:g} km/h"  # the speed in km/h beside it
+        page.fill(f"#f-analysis-passages-{i}-first_axle_time", f"{float(p['first_axle_time']):.6f}")
+    assert page.inner_text(".passage-row[data-index='0'] legend").endswith("fit (calibration)")
+    assert page.inner_text(".passage-row[data-index='1'] legend").endswith("validation (the gain)")
+    assert "fitted on passage 0 and the gain is measured on passage 1" in page.inner_text("#passages-split")
+    page.select_option("#f-analysis-passages-rail_profile_id", ids[site["profile"].name])
+    # bad input 2: a speed of 0 -> the field's own message at once and on Submit, nothing submitted
+    page.fill("#f-analysis-passages-1-speed", "0")
+    assert page.inner_text("#f-analysis-passages-1-speed-err") == "Input should be greater than 0 m/s"
+    assert page.get_attribute("#f-analysis-passages-1-speed", "aria-invalid") == "true"
+    page.click("#submit")
+    assert "analysis.passages.1.reported_speed: Input should be greater than 0 m/s" in page.inner_text(".form-errors")
+    assert "#/job/" not in page.url and len(service.api("GET", "/jobs").json()["jobs"]) == n_jobs
+    page.fill("#f-analysis-passages-1-speed", f"{site['passages'][1]['reported_speed']:g}")
+    assert page.inner_text("#f-analysis-passages-1-speed-err") == ""
+    assert page.inner_text("#submit-message") == "" and page.locator(".form-errors").is_hidden()  # the refusal follows the fix
+    # one greedy round (as tests/diagnosis do): every cause of the catalogue is still fitted and ranked
+    page.fill("#f-analysis-options-max_causes", "1")
+    assert "fs 4096 Hz" in page.inner_text("#f-analysis-passages-0-upload-help")  # what the chosen record holds
+    unlabelled = page.evaluate("""() => [...document.querySelectorAll('#passages-editor :is(input, select, textarea), #diagnosis-options :is(input, select, textarea)')]
+        .filter(e => !(e.labels && e.labels.length)).map(e => e.id || e.outerHTML.slice(0, 80))""")
+    assert unlabelled == [], unlabelled
+    # the screenshot of the form: a viewport tall enough that the sticky Submit bar sits below it
+    page.set_viewport_size({"width": 1280, "height": 1400})
+    page.evaluate("document.activeElement && document.activeElement.blur()")
+    page.evaluate("document.querySelector(\"[data-path='analysis']\").scrollIntoView({block: 'start'})")
+    page.locator("[data-path='analysis']").screenshot(path=str(SHOTS / "diagnosis-form.png"))  # docs/img/diagnosis-form.png
+    page.set_viewport_size({"width": 1280, "height": 900})
+    # what the form submits: the passages naming the uploads ("ID:channel"), which the service resolves
+    t_submit = time.monotonic()
+    with page.expect_request(lambda r: r.method == "POST" and r.url.endswith("/api/v1/jobs")) as req:
+        page.click("#submit")
+    sent = req.value.post_data_json["scenario"]["analysis"]
+    passages = [{"measurement_id": f"{ids[f.name]}:sleeper0", "reported_speed": p["reported_speed"],
+                 "first_axle_time": round(float(p["first_axle_time"]), 6), "rail_profile_id": ids[site["profile"].name]}
+                for f, p in zip(site["files"], site["passages"])]
+    assert sent == {"kind": "diagnose", "passages": passages, "options": {"max_causes": 1}}, sent
     page.wait_for_url("**/#/job/*")
     wait_succeeded(page, timeout=120_000)
     t_done = time.monotonic()

@@ -2,6 +2,7 @@
 // form generated from /api/v1/schema, started from a preset or a saved scenario file.
 import * as api from "../api.js";
 import { SchemaForm } from "../forms.js";
+import { Uploads, diagnosisWidgets } from "./passages.js";
 import { el, clear, saveFile, announce } from "../util.js";
 
 /** The default preset: one flagged `default`, else the first passage (paper 000's headline analysis), else the first. */
@@ -85,7 +86,8 @@ export async function runView(main, { query }) {
   const formInner = el("div", {});
   formBox.append(formInner);
   configure.append(formBox);
-  const form = new SchemaForm(schema, formInner);
+  // a diagnosis gets a passages editor (uploads, channel, speed) instead of JSON fields
+  const form = new SchemaForm(schema, formInner, { widgets: diagnosisWidgets(new Uploads()) });
   const useCache = el("input", { type: "checkbox", id: "use-cache" });
   const submit = el("button", { type: "submit", id: "submit", class: "primary" }, "Submit");
   const submitMsg = el("p", { class: "run-message", role: "alert", id: "submit-message" });
@@ -119,12 +121,26 @@ export async function runView(main, { query }) {
     const sc = form.value();
     saveFile(`${(sc.name || "scenario").replace(/[^\w.-]+/g, "_")}.json`, JSON.stringify(sc, null, 2), "application/json");
   });
+  // after a refusal in the page, each edit re-checks the form, so the count and the list at the
+  // top follow the fixes instead of going stale until the next Submit
+  let refusedHere = false;
+  const notSubmitted = (n) => `Not submitted: ${n} field${n > 1 ? "s need" : " needs"} fixing (listed at the top of the form).`;
+  const recheck = () => {
+    if (!refusedHere) return;
+    const errors = form.validate();
+    submitMsg.textContent = errors.length ? notSubmitted(errors.length) : "";
+    if (!errors.length) refusedHere = false;
+  };
+  formBox.addEventListener("input", recheck);
+  formBox.addEventListener("change", recheck);
   formBox.addEventListener("submit", async (ev) => {
     ev.preventDefault();
     submitMsg.textContent = "";
+    refusedHere = false;
     const errors = form.validate();
     if (errors.length) {
-      submitMsg.textContent = `Not submitted: ${errors.length} field${errors.length > 1 ? "s need" : " needs"} fixing (listed at the top of the form).`;
+      refusedHere = true;
+      submitMsg.textContent = notSubmitted(errors.length);
       formBox.querySelector(".form-errors a")?.focus();
       return;
     }
