@@ -135,6 +135,10 @@ def test_diagnosis_from_uploads_names_the_flat_and_shows_the_gain(page, service,
     page.fill("#f-analysis-passages-1-speed", "0")
     assert page.inner_text("#f-analysis-passages-1-speed-err") == "Input should be greater than 0 m/s"
     assert page.get_attribute("#f-analysis-passages-1-speed", "aria-invalid") == "true"
+    page.click("#add-passage")  # adding and removing a row rebuilds the rows: the typed 0 and its message stay
+    page.click("#f-analysis-passages-2-remove")
+    assert page.input_value("#f-analysis-passages-1-speed") == "0"
+    assert page.inner_text("#f-analysis-passages-1-speed-err") == "Input should be greater than 0 m/s"
     page.click("#submit")
     assert "analysis.passages.1.reported_speed: Input should be greater than 0 m/s" in page.inner_text(".form-errors")
     assert "#/job/" not in page.url and len(service.api("GET", "/jobs").json()["jobs"]) == n_jobs

@@ -23,6 +23,9 @@ const OPT = {
 
 const isDiagnose = (form) => form.get(["analysis"])?.kind === "diagnose";
 const splitRef = (ref) => { const s = String(ref ?? ""); const i = s.indexOf(":"); return i < 0 ? [s, ""] : [s.slice(0, i), s.slice(i + 1)]; };
+// what the user typed into a row, kept across re-renders (an invalid value is not written into
+// the passage, and Add/Remove rebuild the rows): passage object → {speed, t1}
+const typed = new WeakMap();
 const ordinal = (i) => `passage ${i}`; // numbered from 0, as the result page and the service's messages name them
 
 /** The user's uploads, fetched once per Run page and on "Reload uploads". */
@@ -155,9 +158,11 @@ function passagesEditor(form, uploads) {
     const [mid0, ch0] = splitRef(p.measurement_id);
     const upSel = el("select", {});
     const chSel = el("select", {});
-    const speedIn = numberInput(p.reported_speed, "required");
+    const raw = typed.get(p) || {};
+    typed.set(p, raw);
+    const speedIn = numberInput(raw.speed ?? p.reported_speed, "required");
     const kmh = el("span", { class: "kmh", id: `${base}-kmh`, "aria-live": "polite" });
-    const t1In = numberInput(p.first_axle_time, "by alignment");
+    const t1In = numberInput(raw.t1 ?? p.first_axle_time, "by alignment");
     const up = field(`${base}-upload`, "Measured record (upload)", upSel, { help: " ", key: `${pkey}.measurement_id` });
     const upHelp = up.wrap.querySelector(".field-help");
     const showDetails = () => { upHelp.textContent = upSel.value === "__inline__" ? "records given inline in the scenario file" : uploadDetails(uploads.byId(upSel.value)); };
@@ -193,13 +198,17 @@ function passagesEditor(form, uploads) {
       if (!isDiagnose(form)) return null;
       if (upSel.value === "__inline__") return null;
       if (!upSel.value) return "Field required: choose the uploaded record of this passage";
-      const m = uploads.byId(upSel.value);
-      if (!m) return uploads.list ? `measurement ${upSel.value} is not among your uploads` : null;
+      if (!uploads.byId(upSel.value)) return uploads.list ? `measurement ${upSel.value} is not among your uploads` : null;
+      return null;
+    };
+    // the channel's own problems are shown at the channel select
+    const checkChannel = () => {
+      if (!isDiagnose(form) || !uploads.byId(upSel.value)) return null;
       const used = chSel.value ? channelsOf().filter((c) => c.channel === chSel.value) : channelsOf();
       const sens = new Map(sensors().map((s) => [s.name, s]));
       for (const c of used) {
         const s = sens.get(c.channel);
-        if (!s) return `channel '${c.channel}' is not a sensor of this scenario (sensors: ${[...sens.keys()].join(", ") || "none"}); pick another channel or add the sensor`;
+        if (!s) return `'${c.channel}' is not a sensor of this scenario: pick a channel named as one, or add the sensor`;
         if (s.location === "ground") return `sensor '${c.channel}' is in the ground; the diagnosis models sleeper and rail sensors only`;
         if (c.fs && c.fs / 2 <= fMax()) return `channel '${c.channel}' has fs = ${fmt(c.fs)} Hz: the highest frequency compared (${fmt(fMax())} Hz) must be below fs/2`;
         if (c.quantity && c.quantity !== "acceleration") return `channel '${c.channel}' holds ${c.quantity}; the diagnosis compares accelerations [m/s²]`;
@@ -212,13 +221,15 @@ function passagesEditor(form, uploads) {
     const checkT1 = () => (isDiagnose(form) ? checkNumber(t1In.value, {}) : null);
 
     form.registerField(`${pkey}.measurement_id`, { check: checkRef, errNode: up.err, input: upSel, wrap: up.wrap });
-    form.registerField(`${pkey}.channel`, { check: () => null, errNode: ch.err, input: chSel, wrap: ch.wrap });
+    form.registerField(`${pkey}.channel`, { check: checkChannel, errNode: ch.err, input: chSel, wrap: ch.wrap });
     form.registerField(`${pkey}.reported_speed`, { check: checkSpeed, errNode: sp.err, input: speedIn, wrap: sp.wrap });
     form.registerField(`${pkey}.first_axle_time`, { check: checkT1, errNode: t1.err, input: t1In, wrap: t1.wrap });
 
-    upSel.addEventListener("change", () => { fillChannels(""); showDetails(); writeRef(); form.report(`${pkey}.measurement_id`, checkRef()); });
-    chSel.addEventListener("change", () => { writeRef(); form.report(`${pkey}.measurement_id`, checkRef()); });
+    const reportRef = () => { form.report(`${pkey}.measurement_id`, checkRef()); form.report(`${pkey}.channel`, checkChannel()); };
+    upSel.addEventListener("change", () => { fillChannels(""); showDetails(); writeRef(); reportRef(); });
+    chSel.addEventListener("change", () => { writeRef(); reportRef(); });
     speedIn.addEventListener("input", () => {
+      raw.speed = speedIn.value;
       showKmh();
       const msg = checkSpeed();
       form.report(`${pkey}.reported_speed`, msg);
@@ -227,6 +238,7 @@ function passagesEditor(form, uploads) {
       changed();
     });
     t1In.addEventListener("input", () => {
+      raw.t1 = t1In.value;
       const msg = checkT1();
       form.report(`${pkey}.first_axle_time`, msg);
       const v = parseNumber(t1In.value);
@@ -238,8 +250,9 @@ function passagesEditor(form, uploads) {
     showKmh();
     showDetails();
     // what is already filled in is checked at once (a re-render must not hide a problem)
-    if (upSel.value && uploads.list) queueMicrotask(() => form.report(`${pkey}.measurement_id`, checkRef()));
+    if (upSel.value && uploads.list) queueMicrotask(reportRef);
     if (speedIn.value) queueMicrotask(() => form.report(`${pkey}.reported_speed`, checkSpeed()));
+    if (t1In.value) queueMicrotask(() => form.report(`${pkey}.first_axle_time`, checkT1()));
 
     const remove = el("button", { type: "button", class: "secondary small", id: `${base}-remove`, "aria-label": `Remove ${ordinal(i)}` }, "Remove");
     remove.addEventListener("click", () => {
