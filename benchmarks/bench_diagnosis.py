@@ -28,7 +28,7 @@ def main(n_seeds: int = 5, causes=None):
     print(f"{'cause':22s} {'detected':>9s} {'params ok':>9s} {'gain %':>14s} {'t_sim s':>8s} {'t_diag s':>8s}  parameter errors")
     for cause in causes:
         hits = ok = 0
-        gains, tsim, tdiag, errs, misses = [], [], [], [], []
+        gains, tsim, tdiag, errs, misses, zs = [], [], [], [], [], []
         for seed in range(n_seeds):
             rng = np.random.default_rng([7000 + seed, (CAUSES + ("none",)).index(cause)])
             hidden = draw(cause, rng)
@@ -50,8 +50,13 @@ def main(n_seeds: int = 5, causes=None):
                     good = all(_within(row["parameters"][k], truth[k], tl) for k, tl in TOL[cause].items())
                     ok += good
                     errs.append({k: round(row["parameters"][k] / truth[k] - 1, 3) if truth[k] else row["parameters"][k] for k in TOL[cause]})
+                    # coverage of the statistical 1-σ: z = (estimate − truth) / σ
+                    u = row.get("uncertainty_statistical", {})
+                    zs.append({k: round((row["parameters"][k] - truth[k]) / u[k], 1) for k in TOL[cause] if u.get(k)})
         g = f"{np.mean(gains):5.1f} ± {np.std(gains):4.1f}" if gains else "     -"
         print(f"{cause:22s} {hits:4d}/{n_seeds:<4d} {ok:4d}/{max(hits, 1):<4d} {g:>14s} {np.mean(tsim):8.1f} {np.mean(tdiag):8.1f}  {errs}", flush=True)
+        if zs:
+            print(f"{'':22s} z = (estimate - truth) / sigma_statistical: {zs}", flush=True)
         for seed, truth, top in misses:
             print(f"{'':22s} missed seed {seed}: hidden {truth}, top cause {top}", flush=True)
 

@@ -20,6 +20,9 @@ Protocol (docs/diagnosis.md):
    effect threshold. Claimed
    causes are added greedily (up to ``max_causes``) and the search is repeated on the extended
    model. Nothing claimed → ``none``. What remains is reported as the unexplained residual.
+6. Uncertainty of a claimed finding's parameters: Gauss–Newton covariance of its misfit vector
+   at the optimum, the residual variance inflated by n/n_eff for its autocorrelation
+   (:func:`parameter_uncertainty`).
 """
 from __future__ import annotations
 
@@ -666,9 +669,19 @@ def transfer(fit: Fit, val: Ctx, base: Extension) -> Extension:
     return e
 
 
-def _significant(fit: Fit, opt) -> tuple[bool, str]:
+#: Share of the axles that must have a residual impulse at one track position for a
+#: ``rail_joint`` claim: the catalogue's signature is an impact "at a fixed position, the same
+#: for every axle"; 3 of 4 allows one impact below the detector's 8-MAD threshold.
+JOINT_AXLE_SHARE = 0.75
+
+
+def _significant(fit: Fit, opt, ev: dict | None = None) -> tuple[bool, str]:
     P = fit.parameters
     c = fit.cause
+    if c == "rail_joint" and ev is not None:
+        sh = float(ev.get("rail_joint", {}).get("score", 0.0))
+        return (sh >= JOINT_AXLE_SHARE,
+                f"residual impulses of at least {JOINT_AXLE_SHARE:.0%} of the axles at one track position (found {sh:.0%})")
     if c == "foundation_stiffness":
         ok = abs(math.log(P["ballast_stiffness_factor"])) > math.log(1.15)
         return ok, "stiffness factor outside 1 ± 15 %"
@@ -683,6 +696,160 @@ def _significant(fit: Fit, opt) -> tuple[bool, str]:
         return (P["peak_amplification"] > 2.0 and P["damping_ratio"] < 0.1,
                 "a peak: amplification above 2 (6 dB) and damping ratio below 0.1")
     return True, ""
+
+
+# --------------------------------------------------------------------------- uncertainty
+def effective_samples(r: np.ndarray) -> tuple[float, float]:
+    """(n_eff, τ) of a residual series: n_eff = n / τ, τ = 1 + 2 Σ_k ρ_k (Bartlett).
+
+    ρ_k is the sample autocorrelation (biased estimator, mean removed). The sum runs over the
+    initial positive sequence (k = 1 … up to the first ρ_k ≤ 0, at most n/4 lags): beyond it the
+    estimates are noise, and for the band-passed residuals of the time misfit the sum over all
+    lags tends to −1/2 (no power at zero frequency), which is not the correlation that matters for
+    a parameter whose sensitivity lies in the same band. τ ≥ 1 (never credited with more than n).
+    """
+    x = np.asarray(r, float) - float(np.mean(r))
+    n = x.size
+    if n < 3 or not np.any(x):
+        return float(n), 1.0
+    m = 1 << int(math.ceil(math.log2(2 * n)))
+    X = np.fft.rfft(x, m)
+    acf = np.fft.irfft(X * np.conj(X), m)[:n]
+    rho = acf / acf[0]
+    K = max(1, n // 4)
+    neg = np.flatnonzero(rho[1:K + 1] <= 0.0)
+    k_end = int(neg[0]) if neg.size else K
+    tau = max(1.0, 1.0 + 2.0 * float(np.sum(rho[1:1 + k_end])))
+    return n / tau, tau
+
+
+def gauss_newton_covariance(J: np.ndarray, r: np.ndarray, n_constraints: int = 0) -> np.ndarray:
+    """Covariance of least-squares parameters: s²·τ·(JᵀJ)⁻¹ at the optimum.
+
+    J: (n, p) Jacobian of the residual vector r (n,) with respect to the parameters. The
+    residual variance s² = Σr²/(n − p − n_constraints) is that of independent samples; the
+    residuals of a time series are correlated, so it is inflated by τ = n/n_eff
+    (:func:`effective_samples`): the data carry n_eff independent samples, not n.
+    ``n_constraints``: linear constraints already imposed on r (e.g. 1 for a removed mean).
+    """
+    J = np.atleast_2d(np.asarray(J, float))
+    if J.shape[0] != np.size(r):
+        J = J.T
+    r = np.asarray(r, float)
+    n, p = J.shape
+    dof = max(n - p - n_constraints, 1)
+    s2 = float(r @ r) / dof
+    _, tau = effective_samples(r)
+    return s2 * tau * np.linalg.pinv(J.T @ J)
+
+
+def _param_space(fit: Fit, ctx: Ctx, base: Extension):
+    """The fit's own parametrisation of ``fit``: (θ0, θ ↦ Extension, steps, misfit kind,
+    θ ↦ {reported parameter: value}). None for a cause without continuous parameters."""
+    c, P, e = fit.cause, fit.parameters, fit.ext
+    v = ctx.speed
+    R = ctx.recs[0].fw.p.R
+    if c == "foundation_stiffness":
+        bf = base.ballast_factor
+        return (np.array([math.log(P["ballast_stiffness_factor"])]),
+                lambda z: Extension(ballast_factor=math.exp(z[0]) * bf), [0.02], "spectrum",
+                lambda z: {"ballast_stiffness_factor": math.exp(z[0])})
+    if c == "layer_damping":
+        df = base.damping_factor
+        return (np.array([math.log(P["damping_factor"])]),
+                lambda z: Extension(damping_factor=math.exp(z[0]) * df), [0.02], "spectrum",
+                lambda z: {"damping_factor": math.exp(z[0])})
+    if c == "speed_error":
+        return (np.array([P["speed_factor"]]), lambda z: Extension(speed=v * z[0]), [1e-3], "time",
+                lambda z: {"speed_factor": z[0], "true_speed_m_s": v * z[0]})
+    if c == "sensor_bandwidth":
+        order = P["order"]
+        return (np.array([math.log(P["corner_frequency_hz"])]),
+                lambda z: Extension(sensor_fc=math.exp(z[0]), sensor_order=order), [0.02], "spectrum",
+                lambda z: {"corner_frequency_hz": math.exp(z[0])})
+    if c == "unmodelled_resonance":
+        def rep(z):
+            ze, g = math.exp(z[1]), z[2]
+            return {"frequency_hz": math.exp(z[0]), "damping_ratio": ze, "gain": g,
+                    "peak_amplification": abs(1 + g / (2j * ze))}
+        return (np.array([math.log(P["frequency_hz"]), math.log(P["damping_ratio"]), P["gain"]]),
+                lambda z: Extension(resonance=(math.exp(z[0]), math.exp(z[1]), z[2])),
+                [0.005, 0.05, 0.02], "spectrum", rep)
+    if c == "corrugation":
+        lam, a, ph = e.corrugation[0]
+        # λ, amplitude and phase were last fitted on the time record (_refine_corrugation)
+        return (np.array([lam, math.log(a), ph]),
+                lambda z: Extension(corrugation=((z[0], math.exp(z[1]), z[2]),)),
+                [2e-4 * lam, 0.05, 0.02], "time",
+                lambda z: {"wavelength_m": z[0], "amplitude_m": math.exp(z[1]), "frequency_at_speed_hz": v / z[0]})
+    if c == "rail_joint":
+        X, d, h = e.joints[0]
+        return (np.array([X, math.log(d), h]),
+                lambda z: Extension(joints=((z[0], math.exp(z[1]), z[2]),)),
+                [2e-3, 0.05, 2e-3], "time",
+                lambda z: {"position_m": z[0], "depth_m": math.exp(z[1]), "half_length_m": z[2]})
+    if c == "wheel_flat":
+        if not e.flats:
+            return None
+        axle, L, ph = e.flats[0]
+        return (np.array([L, ph]), lambda z: Extension(flats=((axle, z[0], z[1]),)), [1e-3, 2e-3], "time",
+                lambda z: {"length_m": z[0], "depth_m": z[0] ** 2 / (16 * R), "phase_m": z[1]})
+    if c == "hanging_sleeper":
+        return (np.array([math.log(P["gap_m"])]), lambda z: Extension(hanging=(0, math.exp(z[0]), 1.0)),
+                [0.03], "spectrum", lambda z: {"gap_m": math.exp(z[0])})
+    return None
+
+
+#: Parameters whose statistical 1-σ is not reported as their uncertainty, because the truth
+#: world shows it does not cover their error (docs/diagnosis.md "Uncertainty"): a model-form
+#: bias of 20–100 σ (test seed and benchmark seeds 0–2: flat length −12 … −19 % at σ 0.2–1 %;
+#: corrugation amplitude −14 … +8 % at σ 0.3–0.6 %, energy-matched, not a least-squares optimum); the flat's
+#: phase is a per-run nuisance without a checked truth; the void's gap misfit is many-valued
+#: (benchmark seed 1: −34 % = 9 σ, in another valley: a local curvature says nothing of it).
+BIAS_DOMINATED = {"wheel_flat": ("length_m", "depth_m", "phase_m"), "corrugation": ("amplitude_m",),
+                  "hanging_sleeper": ("gap_m",)}
+
+UNCERTAINTY_NOTE = ("1-sigma from the calibration residual: Gauss-Newton covariance s^2 (J^T J)^-1 "
+                    "at the optimum, s^2 inflated by n/n_eff for the residual's autocorrelation; "
+                    "excludes the surrogate's model-form bias.")
+
+
+def parameter_uncertainty(fit: Fit, ctx: Ctx, base: Extension) -> dict:
+    """1-σ uncertainty of the fitted continuous parameters [their own units].
+
+    Gauss–Newton covariance s²·τ·(JᵀJ)⁻¹ (:func:`gauss_newton_covariance`) of the fit's misfit
+    vector at the optimum, Jacobian by central differences in the fit's parametrisation (log
+    for factors, amplitudes, corner, gap), mapped to the reported parameters by the delta
+    method. 2p misfit evaluations. Integer parameters (axle, order, sleeper) get none. It is
+    the spread the data's residual allows, not the bias of the surrogate's model-form error
+    (docs/diagnosis.md).
+    """
+    sp = _param_space(fit, ctx, base)
+    if sp is None:
+        return {}
+    z0, make, steps, kind, rep = sp
+    r0 = _misfit_vectors(ctx, base.merged(make(z0)), kind)
+    cols = []
+    for i, h in enumerate(steps):
+        zp, zm = z0.copy(), z0.copy()
+        zp[i] += h
+        zm[i] -= h
+        cols.append((_misfit_vectors(ctx, base.merged(make(zp)), kind)
+                     - _misfit_vectors(ctx, base.merged(make(zm)), kind)) / (2 * h))
+    J = np.stack(cols, axis=1)
+    cov = gauss_newton_covariance(J, r0, n_constraints=len(ctx.recs) if kind == "spectrum" else 0)
+    # delta method: reported q(θ), G = ∂q/∂θ (no model runs)
+    q0 = rep(z0)
+    keys = list(q0)
+    G = np.zeros((len(keys), z0.size))
+    for i, h in enumerate(steps):
+        zp, zm = z0.copy(), z0.copy()
+        zp[i] += 1e-3 * h
+        zm[i] -= 1e-3 * h
+        qp, qm = rep(zp), rep(zm)
+        G[:, i] = [(qp[k] - qm[k]) / (2e-3 * h) for k in keys]
+    var = np.einsum("ij,jk,ik->i", G, cov, G)
+    return {k: float(math.sqrt(max(vv, 0.0))) for k, vv in zip(keys, var) if np.isfinite(vv) and vv > 0}
 
 
 # --------------------------------------------------------------------------- public
@@ -745,7 +912,7 @@ def _evaluate(cause, cal, val, base, ev, opt, base_val=None) -> dict:
     row["other_gain_pct"] = g[("validation", other)]
     row["calibration_gain_pct"] = g[("calibration", kind)]
     row["combined_gain_pct"] = 0.5 * (g[("validation", "time")] + g[("validation", "spectrum")])
-    sig, why = _significant(fit, opt)
+    sig, why = _significant(fit, opt, ev)
     row["effect_significant"] = bool(sig)
     row["effect_test"] = why
     row["min_gain_pct"] = opt.min_gain_pct.get(cause, 5.0)
@@ -755,6 +922,16 @@ def _evaluate(cause, cal, val, base, ev, opt, base_val=None) -> dict:
     row["claimed"] = bool(sig and row["gain_pct"] >= row["min_gain_pct"]
                           and row["combined_gain_pct"] >= 0.5 * row["min_gain_pct"]
                           and row["other_gain_pct"] >= 0.0)
+    # 1-σ parameter uncertainty, only for claimed rows (2p extra misfit evaluations each):
+    # the statistical one for every continuous parameter; the reported one without the
+    # parameters whose truth-world error is dominated by model-form bias (BIAS_DOMINATED)
+    u = parameter_uncertainty(fit, cal, base) if row["claimed"] else {}
+    row["uncertainty_statistical"] = u
+    row["uncertainty"] = {k: s for k, s in u.items() if k not in BIAS_DOMINATED.get(cause, ())}
+    if u:
+        row["uncertainty_note"] = UNCERTAINTY_NOTE + (
+            f" Not given for {', '.join(BIAS_DOMINATED[cause])}: in the truth world their error "
+            "is many times this spread (model-form bias or another valley of the misfit; docs/diagnosis.md)." if cause in BIAS_DOMINATED else "")
     row["extension"] = _ext_to_json(fit.ext)
     row["extension_validation"] = _ext_to_json(t_ext)
     row["model_calibration"] = _ext_to_json(e_cal)

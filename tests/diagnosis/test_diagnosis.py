@@ -10,7 +10,10 @@ within the tolerance stated in TOL (why: the surrogate is linear and smears the 
 parameter that absorbs model-form error is biased; the tolerances are what that bias allows,
 see docs/diagnosis.md); a validated gain of at least the cause's claim threshold
 (MIN_GAIN_PCT); `none` for the control; the top two of two hidden causes; and, for a cause
-outside the catalogue, an unexplained residual located in time rather than a wrong name.
+outside the catalogue, an unexplained residual located in time rather than a wrong name; a
+positive finite 1-σ for every continuous parameter of a finding, and the truth within
+4σ + the surrogate's measured bias floor (COVER); no false second cause in two rounds on the
+voided sleeper.
 """
 from __future__ import annotations
 
@@ -85,6 +88,33 @@ TOL = {
 }
 
 
+#: Integer parameters: no uncertainty.
+DISCRETE = {"axle", "order", "sleeper"}
+
+#: Coverage of the reported 1-σ (row["uncertainty"]): |estimate − truth| ≤ Z_COVER·σ + floor.
+#: Z_COVER = 4: the σ is a Gauss–Newton estimate whose own scatter is ~25 % (τ from one record,
+#: tests/diagnosis/test_uncertainty.py), so 4 estimated σ still cover > 3 true σ. The floor is
+#: the surrogate's model-form bias measured in the truth world (benchmark seeds 0–4,
+#: docs/diagnosis.md) where the time record pins a location far below it: the joint position to
+#: 0.1–0.5 mm (errors up to 8 mm), the corrugation wavelength to 0.01 % (errors up to 0.1 %).
+#: The spectral parameters, the speed and the joint depth are covered by 4σ alone.
+Z_COVER = 4.0
+COVER = {
+    "foundation_stiffness": {"ballast_stiffness_factor": 0.0},
+    "layer_damping": {"damping_factor": 0.0},
+    "sensor_bandwidth": {"corner_frequency_hz": 0.0},
+    "unmodelled_resonance": {"frequency_hz": 0.0},
+    "speed_error": {"speed_factor": 0.0},
+    "rail_joint": {"position_m": 8e-3, "depth_m": 0.0},
+    "corrugation": {"wavelength_m": ("rel", 1e-3)},
+}
+
+
+def _covered(est, true, sigma, floor):
+    fl = floor[1] * abs(true) if isinstance(floor, tuple) else floor
+    return abs(est - true) <= Z_COVER * sigma + fl
+
+
 def _within(est, true, tol):
     kind, x = tol
     if kind == "rel":
@@ -107,11 +137,25 @@ SINGLE = [pytest.param(c, marks=pytest.mark.xfail(reason="known gap, docs/diagno
           if c in KNOWN_GAPS else c for c in CAUSES]
 
 
+_RUNS: dict = {}
+
+
+def _void_two_rounds():
+    """The hanging-sleeper case with the default two rounds (shared by two tests: one run)."""
+    cause = "hanging_sleeper"
+    hidden = draw(cause, np.random.default_rng([PARAM_SEED, CAUSES.index(cause)]))
+    if cause not in _RUNS:
+        _RUNS[cause] = run_case(cause, hidden, max_causes=2)
+    return hidden, _RUNS[cause]
+
+
 @pytest.mark.parametrize("cause", SINGLE)
 def test_hidden_cause_is_found(cause):
     rng = np.random.default_rng([PARAM_SEED, CAUSES.index(cause)])
     hidden = draw(cause, rng)
-    res = run_case(cause, hidden)
+    # the void with the default two rounds (its round 1 is the one-round case; round 2 is
+    # checked in test_void_with_two_rounds_claims_no_false_joint)
+    res = _void_two_rounds()[1] if cause == "hanging_sleeper" else run_case(cause, hidden)
     info = res.info
     assert info["top_cause"] == cause, (cause, info["summary"], [(f["cause"], round(f["gain_pct"], 1)) for f in info["findings"]])
     row = info["accepted"][0]
@@ -119,6 +163,19 @@ def test_hidden_cause_is_found(cause):
     truth = _truth_params(cause, hidden)
     for k, tol in TOL[cause].items():
         assert _within(row["parameters"][k], truth[k], tol), (k, row["parameters"][k], truth[k], tol)
+    # 1-σ uncertainties: every continuous parameter has a positive, finite statistical one;
+    # the reported ones (the dashboard's "±") cover the truth (COVER)
+    stat = row["uncertainty_statistical"]
+    for k, v in row["parameters"].items():
+        if k not in DISCRETE:
+            assert k in stat and math.isfinite(stat[k]) and stat[k] > 0, (k, stat)
+    assert set(row["uncertainty"]) <= set(stat) and not set(row["uncertainty"]) & DISCRETE
+    # every cause reports at least one σ, except where the truth world shows the σ does not
+    # cover the error (the flat's length, the void's gap: core.BIAS_DOMINATED)
+    assert row["uncertainty"] or cause in ("wheel_flat", "hanging_sleeper"), row
+    for k, floor in COVER.get(cause, {}).items():
+        s_k = row["uncertainty"][k]
+        assert _covered(row["parameters"][k], truth[k], s_k, floor), (k, row["parameters"][k], truth[k], s_k, floor)
     # the extended scenario is a valid scenario that carries the finding
     assert info["extended_scenario"]["name"] == res.scenario["name"]
 
@@ -136,6 +193,21 @@ def test_two_causes_at_once():
     hidden = tw.Hidden(flat=(2, 0.06, 1.1), ballast_factor=2.2)
     res = run_case("two", hidden, seed=2, max_causes=2)
     assert set(res.info["causes"]) == {"wheel_flat", "foundation_stiffness"}, res.info["summary"]
+
+
+def test_void_with_two_rounds_claims_no_false_joint():
+    """The hanging-sleeper case with the default two rounds: the void only, no second name.
+
+    Before the joint's impulse test (core.JOINT_AXLE_SHARE) round 2 claimed a long shallow
+    rail_joint (−0.59 m, 0.76 mm, half-length 0.83 m) standing in for what the void model
+    misses; the extended model's residual has impulses of only 2 of 4 axles at any one track
+    position, which is not a joint's signature (every wheel hits a joint).
+    """
+    cause = "hanging_sleeper"
+    _, res = _void_two_rounds()
+    assert res.info["causes"] == [cause], res.info["summary"]
+    joint2 = next(r for r in res.info["rounds"][1] if r["cause"] == "rail_joint")
+    assert not joint2["claimed"] and not joint2["effect_significant"], joint2["effect_test"]
 
 
 def test_out_of_catalogue_reports_unexplained_residual():
