@@ -47,24 +47,13 @@ def discrete_vs_smeared():
     k = p.k_p * p.k_b / (p.k_p + p.k_b) / p.s
     beta = (k / (4 * p.EI)) ** 0.25
     u0 = p.Q * beta / (2 * k)
-    # reconstruct the mean FE deflection: the irregularity is -(w - mean w); mean w from the FE
-    # solve is not returned, so solve the same FE model for the load over a sleeper here
-    ne_bay, nb = 8, 41
-    le = p.s / ne_bay
-    ne = ne_bay * nb
-    nn = ne + 1
-    ke = p.EI / le ** 3 * np.array([[12, 6 * le, -12, 6 * le], [6 * le, 4 * le ** 2, -6 * le, 2 * le ** 2],
-                                    [-12, -6 * le, 12, -6 * le], [6 * le, 2 * le ** 2, -6 * le, 4 * le ** 2]])
-    K = np.zeros((2 * nn, 2 * nn))
-    for e in range(ne):
-        K[2 * e:2 * e + 4, 2 * e:2 * e + 4] += ke
-    k_eff = p.k_p * p.k_b / (p.k_p + p.k_b)
-    for j in range(nb + 1):
-        K[2 * j * ne_bay, 2 * j * ne_bay] += k_eff
-    F = np.zeros(2 * nn)
-    mid = (nb // 2) * ne_bay
-    F[2 * mid] = p.Q
-    w = np.linalg.solve(K, F)[2 * mid]
+    # the mean FE deflection: the irregularity is -(w - mean w), so add back the deflection
+    # under the load over the middle sleeper, from the same FE rail (model._fe_static)
+    from solvers.diagnosis.model import _fe_static
+    mid = 20 * 8                 # node of the middle sleeper: 41 bays of 8 elements
+    x, W = _fe_static(p, 1.0, False, [mid])
+    assert x[mid] == 0.0, "the FE rail's middle sleeper moved: update the node index"
+    w = float(W[mid, 0]) * p.Q
     xi, rp = support_irregularity(p)
     w_mean = w + rp[0]          # rp = -(w(ξ) - mean): at ξ = 0 (over the sleeper) rp[0] = mean - w
     err = abs(w_mean / u0 - 1)

@@ -130,11 +130,6 @@ def run_case(cause, hidden, seed=0, max_causes=1, speeds=(18.0, 24.0)):
     return res
 
 
-#: Causes the diagnosis does not yet find (strict xfail); none at present (docs/diagnosis.md).
-KNOWN_GAPS: set[str] = set()
-
-SINGLE = [pytest.param(c, marks=pytest.mark.xfail(reason="known gap, docs/diagnosis.md", strict=True))
-          if c in KNOWN_GAPS else c for c in CAUSES]
 
 
 _RUNS: dict = {}
@@ -149,7 +144,7 @@ def _void_two_rounds():
     return hidden, _RUNS[cause]
 
 
-@pytest.mark.parametrize("cause", SINGLE)
+@pytest.mark.parametrize("cause", CAUSES)
 def test_hidden_cause_is_found(cause):
     rng = np.random.default_rng([PARAM_SEED, CAUSES.index(cause)])
     hidden = draw(cause, rng)
