@@ -3,7 +3,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -12,27 +11,13 @@ import truth_world as tw  # noqa: E402
 from backend.cli import main  # noqa: E402
 
 
-def _write_csv(path: Path, rec) -> None:
-    t = rec.t0 + np.arange(rec.data.size) / rec.fs
-    lines = [f"time [s],{rec.channel} [m/s^2]"] + [f"{a:.9g},{b:.9g}" for a, b in zip(t, rec.data)]
-    path.write_text("\n".join(lines) + "\n")
-
-
 @pytest.fixture(scope="module")
 def site(tmp_path_factory):
     d = tmp_path_factory.mktemp("diag")
     # a flat of 5 cm on the second axle, hidden in the richer truth world
     scn, passages = tw.make_passages(tw.Hidden(flat=(1, 0.05, 1.0)), seed=3)
     (d / "nominal.json").write_text(scn.model_dump_json())
-    files = []
-    for i, p in enumerate(passages):
-        f = d / f"passage{i}.csv"
-        _write_csv(f, p["records"][0])
-        files.append(f)
-    prof = passages[0]["rail_profile"]
-    pf = d / "profile.csv"
-    pf.write_text("position [m],elevation [m]\n" + "\n".join(
-        f"{x:.9g},{z:.9g}" for x, z in zip(prof.position, prof.elevation)) + "\n")
+    files, pf = tw.write_passage_files(d, passages)
     return d, files, [p["reported_speed"] for p in passages], [p["first_axle_time"] for p in passages], pf
 
 

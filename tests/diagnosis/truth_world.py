@@ -331,3 +331,27 @@ def make_passages(hidden: Hidden, speeds=(18.0, 24.0), seed: int = 0, detector=T
         out.append({"records": recs, "reported_speed": vr,
                     "first_axle_time": t_first if detector else None, "rail_profile": prof})
     return scn, out
+
+
+def write_passage_files(directory, passages, name="passage{i}.csv", profile_name="profile.csv"):
+    """Write truth-world passages as a user's files: one CSV per passage (time column and the
+    record's channel, units in the header) and the surveyed rail profile of the first passage.
+
+    ``name`` is formatted with ``i`` (the passage index) and ``speed`` (its reported speed).
+    Returns (list of passage paths, profile path).
+    """
+    from pathlib import Path
+    directory = Path(directory)
+    files = []
+    for i, p in enumerate(passages):
+        rec = p["records"][0]
+        t = rec.t0 + np.arange(rec.data.size) / rec.fs
+        f = directory / name.format(i=i, speed=p["reported_speed"])
+        f.write_text(f"time [s],{rec.channel} [m/s^2]\n"
+                     + "\n".join(f"{a:.9g},{b:.9g}" for a, b in zip(t, rec.data)) + "\n")
+        files.append(f)
+    prof = passages[0]["rail_profile"]
+    pf = directory / profile_name
+    pf.write_text("position [m],elevation [m]\n"
+                  + "\n".join(f"{x:.9g},{z:.9g}" for x, z in zip(prof.position, prof.elevation)) + "\n")
+    return files, pf

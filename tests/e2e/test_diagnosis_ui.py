@@ -31,24 +31,13 @@ HIDDEN = tw.Hidden(flat=(1, 0.05, 1.0))  # axle index 1, flat length 5 cm, phase
 SEED = 3
 
 
-def _write_passage(path: Path, rec) -> None:
-    t = rec.t0 + np.arange(rec.data.size) / rec.fs
-    path.write_text(f"time [s],{rec.channel} [m/s^2]\n" + "\n".join(f"{a:.9g},{b:.9g}" for a, b in zip(t, rec.data)) + "\n")
-
-
 @pytest.fixture(scope="module")
 def site(tmp_path_factory):
     d = tmp_path_factory.mktemp("diag-ui")
     scn, passages = tw.make_passages(HIDDEN, seed=SEED)
     (d / "nominal.json").write_text(scn.model_dump_json(indent=1))
-    files = []
-    for i, p in enumerate(passages):
-        f = d / f"diag-passage{i}-{p['reported_speed']:g}ms.csv"
-        _write_passage(f, p["records"][0])
-        files.append(f)
-    prof = passages[0]["rail_profile"]
-    pf = d / "diag-survey-10mm.csv"
-    pf.write_text("position [m],elevation [m]\n" + "\n".join(f"{x:.9g},{z:.9g}" for x, z in zip(prof.position, prof.elevation)) + "\n")
+    files, pf = tw.write_passage_files(d, passages, name="diag-passage{i}-{speed:g}ms.csv",
+                                       profile_name="diag-survey-10mm.csv")
     bad = d / "diag-passage-no-units.csv"
     bad.write_text("time,sleeper0\n" + "\n".join(f"{k / 4096:.9g},{np.sin(k / 10):.6g}" for k in range(400)) + "\n")
     return {"dir": d, "files": files, "profile": pf, "bad": bad, "passages": passages, "nominal": d / "nominal.json"}
