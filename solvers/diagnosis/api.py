@@ -9,7 +9,7 @@ from solvers import signals
 from solvers.config import Scenario
 from solvers.diagnosis import core
 from solvers.diagnosis.inputs import NONE, UNEXPLAINED, DiagnosisInput, DiagnosisOptions, MeasuredPassage
-from solvers.diagnosis.verdict import clipping_reasons
+from solvers.diagnosis.verdict import clipping_reasons, wander_reasons
 from solvers.results import ProcessingStep, Provenance, Result
 
 MODEL = ("TrackVib diagnosis (issue 6): moving-receptance surrogate of the passage, evidence per "
@@ -66,15 +66,16 @@ def _baseline_metrics(rec, ext, fs, label):
     return m, crit, lev, tob, (sim, sim_bp, f_m, Lm, Ls, f_c, C)
 
 
-def verdict_of(unexpl: dict, accepted: list, clipped: list) -> tuple[dict, str, list]:
+def verdict_of(unexpl: dict, accepted: list, faults: list) -> tuple[dict, str, list]:
     """(unexplained-residual entry, verdict, ranked causes) from the final model's assessment,
-    the claimed rows and the clipping reasons of the input.
+    the claimed rows and the recording-chain faults of the input (clipping, baseline wander).
 
     The verdict: "explained" (claimed causes, and the extended model explains the data),
     "none" (nothing claimed, and the nominal model explains the data), "unexplained" (the final
-    model does not explain it, whatever was claimed, or a channel clips: the reasons say why)."""
-    if clipped:
-        unexpl = dict(unexpl, reasons=list(clipped) + list(unexpl["reasons"]), unexplained=True, clipped=list(clipped))
+    model does not explain it, whatever was claimed, or a channel clips or its zero wanders: the
+    reasons say why)."""
+    if faults:
+        unexpl = dict(unexpl, reasons=list(faults) + list(unexpl["reasons"]), unexplained=True, chain_faults=list(faults))
     verdict = "unexplained" if unexpl["unexplained"] else ("explained" if accepted else NONE)
     ranked = [a["cause"] for a in accepted] or ([UNEXPLAINED] if verdict == "unexplained" else [NONE])
     return unexpl, verdict, ranked
@@ -147,10 +148,10 @@ def _finish(inp: DiagnosisInput, rep: dict) -> Result:
     findings = []
     for rank, row in enumerate(rep["rounds"][0]):
         findings.append(dict(row) | {"rank": rank + 1})
-    clip = clipping_reasons(inp.passages)
-    warns += clip
+    faults = clipping_reasons(inp.passages) + wander_reasons(inp.passages, opt.f_min, opt.f_max)
+    warns += faults
     unexpl, verdict, ranked_causes = verdict_of(core.unexplained_residual([cal, val], [base, rep["base_val"]]),
-                                                accepted, clip)
+                                                accepted, faults)
     for i, row in enumerate(accepted):
         metrics[f"finding{i}.gain [%]"] = row["gain_pct"]
     metrics["diagnosis.time [s]"] = rep["timing"]["total_s"]

@@ -168,3 +168,52 @@ def clipping_reasons(passages) -> list[str]:
                            f"±{c['full_scale']:.4g} {r.unit}: the recording chain clips (saturates), the record "
                            "is not what the sensor saw")
     return out
+
+
+#: Baseline wander (a drifting zero of the recording chain: thermal transients, a cable's
+#: triboelectric charge, an amplifier recovering from overload). Below WANDER_FC_HZ (and below a
+#: quarter of options.f_min) a track has no dynamics of its own: its lowest resonances lie above
+#: 30 Hz, and what a passing train leaves there is the quasi-static deflection of the rail and
+#: sleeper, whose acceleration is of order w·(2π f)² (1 mm at 2 Hz: 0.16 m/s²). On the
+#: records this was checked on (world 1, the README example, world-2 tuning cases without
+#: drift) that content is 0.2–3 % of the in-band RMS. A channel whose content there, after the
+#: mean and a straight line are removed (a DC-coupled sensor's gravity, a linear thermal
+#: zero shift: both harmless to the band analysis), exceeds WANDER_RATIO of its in-band RMS
+#: carries a signal that is not the track's; the verdict says so (docs/diagnosis.md "Verdict").
+WANDER_FC_HZ = 5.0
+WANDER_RATIO = 0.3
+
+
+def baseline_wander(x, fs: float, f_min: float, f_max: float) -> dict | None:
+    """{'ratio', 'fc_hz', 'low_rms', 'band_rms'} when ``x`` (sampled at ``fs``) wanders (see
+    WANDER_*), else None; None also when the record is too short to tell (< 2 periods of fc)."""
+    from scipy import signal
+    fc = min(WANDER_FC_HZ, f_min / 4.0)
+    a = np.asarray(x, float)
+    if a.size / fs < 2.0 / fc or a.size < 64:
+        return None
+    a = signal.detrend(a, type="linear")
+    lo = signal.sosfiltfilt(signal.butter(4, fc, "lowpass", fs=fs, output="sos"), a)
+    hi = min(f_max, 0.45 * fs)
+    if not hi > f_min:
+        return None
+    bp = signal.sosfiltfilt(signal.butter(4, [f_min, hi], "bandpass", fs=fs, output="sos"), a)
+    low_rms, band_rms = float(np.sqrt(np.mean(lo * lo))), float(np.sqrt(np.mean(bp * bp)))
+    if not band_rms > 0:
+        return None
+    r = low_rms / band_rms
+    return {"ratio": r, "fc_hz": fc, "low_rms": low_rms, "band_rms": band_rms} if r > WANDER_RATIO else None
+
+
+def wander_reasons(passages, f_min: float, f_max: float) -> list[str]:
+    """Reasons for the verdict from input records whose baseline wanders (:func:`baseline_wander`)."""
+    out = []
+    for i, mp in enumerate(passages):
+        for r in mp.records:
+            w = baseline_wander(r.data, r.fs, f_min, f_max)
+            if w:
+                out.append(f"passages[{i}] channel {r.channel!r}: the baseline wanders: below {w['fc_hz']:g} Hz "
+                           f"the record holds {w['low_rms']:.3g} {r.unit} RMS, {w['ratio']:.2f} times its "
+                           f"{f_min:g}–{f_max:g} Hz content (a track's response there is a few per cent): "
+                           "the recording chain's zero drifts, so the record is not only what the sensor saw")
+    return out

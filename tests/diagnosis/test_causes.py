@@ -123,3 +123,40 @@ def test_a_clipped_channel_is_named_and_makes_the_verdict_unexplained():
     u, v, ranked = verdict_of(fine, [], [why])
     assert v == "unexplained" and ranked == ["unexplained"] and u["reasons"][0] == why
     assert verdict_of(fine, [{"cause": "wheel_flat"}], [why])[1:] == ("unexplained", ["wheel_flat"])
+
+
+def test_baseline_wander_makes_the_verdict_unexplained():
+    """A drifting zero of the recording chain puts below f_min/4 a signal that no track makes (a
+    track's quasi-static response there is a few per cent of its in-band content); the verdict
+    must say so (issue 10: effects outside the catalogue give 'unexplained'). A DC offset
+    (gravity on a DC-coupled sensor), a straight-line zero shift and the README example's own
+    records do not wander."""
+    import numpy as np
+    from scipy import signal
+
+    from solvers.diagnosis.api import _input
+    from solvers.diagnosis.verdict import WANDER_RATIO, baseline_wander, wander_reasons
+    fs = 4000.0
+    rng = np.random.default_rng(11)
+    t = np.arange(int(6 * fs)) / fs
+    band = signal.sosfiltfilt(signal.butter(4, [40, 400], "bandpass", fs=fs, output="sos"), rng.normal(size=t.size))
+    band *= np.exp(-((t - 3) / 1.2) ** 2) / band.std()
+    brown = np.cumsum(rng.normal(size=t.size))
+    brown = signal.sosfiltfilt(signal.butter(4, 3.0, "lowpass", fs=fs, output="sos"), brown)
+    brown = signal.detrend(brown)
+    brown *= band.std() / brown.std()              # a wandering zero as large as the vibration
+    w = baseline_wander(band + brown, fs, 20.0, 1000.0)
+    assert w is not None and w["ratio"] > 2 * WANDER_RATIO and w["fc_hz"] == 5.0
+    assert baseline_wander(band, fs, 20.0, 1000.0) is None
+    assert baseline_wander(band - 9.80665 + 0.5 * t, fs, 20.0, 1000.0) is None   # gravity + linear zero shift
+    assert baseline_wander(band[:int(0.3 * fs)] + brown[:int(0.3 * fs)], fs, 20.0, 1000.0) is None  # too short to tell
+    ex = ROOT / "examples" / "diagnosis"
+    for name in ("passage1.csv", "passage2.csv"):     # header time_s,sleeper_accel_m_s2
+        a = np.loadtxt(ex / name, delimiter=",", skiprows=1)
+        assert baseline_wander(a[:, 1], 1 / np.median(np.diff(a[:, 0])), 20.0, 1000.0) is None, name
+    nominal = Scenario.model_validate_json((ex / "nominal.json").read_text())
+    ch = nominal.sensors[0].name
+    from solvers.timeseries import TimeSeries
+    rec = TimeSeries(channel=ch, quantity="acceleration", unit="m/s^2", fs=fs, t0=0.0, data=band + brown)
+    (why,) = wander_reasons(_input(nominal, [{"records": [rec], "reported_speed": 20.0}]).passages, 20.0, 1000.0)
+    assert f"passages[0] channel {ch!r}" in why and "wanders" in why and "below 5 Hz" in why
