@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from scipy import signal
 
@@ -188,14 +189,12 @@ def simulate_passage(scn: Scenario, hidden: Hidden, reported_speed: float, seed:
     kbal = np.full(ns, k_b); cbal = np.full(ns, c_b)
     # absorbing ends: ten times the pad damping over the last 3 m (an endless rail, no echoes)
     ends = np.abs(Xs) > (J * s - 3.0)
-    c_p = np.where(ends, 10 * tr.pad.damping, c_p)   # fixed absorber (stable for any factor)
+    c_p = np.where(ends, 10 * tr.pad.damping, c_p).astype(float)   # fixed absorber (stable for any factor)
     gap = np.zeros(ns)
     voidless = np.ones(ns, bool)
     if hidden.hanging_gap is not None:
         gap[j0] = hidden.hanging_gap
         voidless[j0] = False
-    acc = np.zeros(nsteps)
-    disp = np.zeros(nsteps)
     # flat
     flat_axle = None
     if hidden.flat is not None:
@@ -245,51 +244,15 @@ def simulate_passage(scn: Scenario, hidden: Hidden, reported_speed: float, seed:
         kf = mf * (2 * math.pi * hidden.fastening_hz) ** 2
         cf = 2 * 0.03 * math.sqrt(kf * mf)
         uf, ufd = float(us[j0]), 0.0
-    twozo = 2 * zeta_r * om_n
-    om2 = om_n ** 2
-    for i in range(nsteps):
-        Xw = Xw_all[:, i]
-        Phi_w = norm * np.sin(np.outer(Xw - Xa, kn))               # (nw, nm)
-        wr_s = Phi_s @ q
-        wrd_s = Phi_s @ qd
-        wr_w = Phi_w @ q
-        delta = u1 - wr_w + r_all[:, i]
-        Fc = C_H * np.power(np.maximum(delta, 0.0), 1.5)
-        if bp:
-            F_top = kb1 * (wr_s - ub) + cb1 * (wrd_s - ubd)        # on rail, up
-            F_low = kb2 * (ub - us) + cb2 * (ubd - usd)
-            ubdd = (F_top - F_low) / m_bp
-        else:
-            F_top = k_p * (wr_s - us) + c_p * (wrd_s - usd)
-            F_low = F_top
-        pen = us - gap
-        engaged = voidless | (pen > 0)          # preloaded ballast stays in contact
-        Fb = np.where(engaged, kbal * pen + cbal * usd, 0.0)
-        # a voided sleeper's ballast has no preload: it pushes, never pulls (unilateral
-        # Kelvin–Voigt contact; the damper alone would otherwise hold a rebounding sleeper down)
-        Fb = np.where(voidless, Fb, np.maximum(Fb, 0.0))
-        usdd = (F_low - Fb) / m_s
-        qdd = Phi_w.T @ Fc - Phi_s.T @ F_top - twozo * qd - om2 * q
-        Fsusp = k2 * (u2 - u1) + c2 * (u2d - u1d)
-        F3 = k3 * (u3 - u1) + c3 * (u3d - u1d)
-        u1dd = (m1w * G + Fsusp + F3 - Fc) / m1w
-        u2dd = (m2 * G - Fsusp) / m2
-        u3dd = (m3 * G - F3) / m3
-        qd += dt * qdd; q += dt * qd
-        usd += dt * usdd; us += dt * usd
-        if bp:
-            ubd += dt * ubdd; ub += dt * ubd
-        u1d += dt * u1dd; u1 += dt * u1d
-        u2d += dt * u2dd; u2 += dt * u2d
-        u3d += dt * u3dd; u3 += dt * u3d
-        if fm:
-            Ff = kf * (uf - us[j0]) + cf * (ufd - usd[j0])
-            ufdd = -Ff / mf
-            ufd += dt * ufdd; uf += dt * ufd
-            acc[i] = -ufdd
-        else:
-            acc[i] = -usdd[j0]
-        disp[i] = us[j0]
+    if not bp:
+        kb1 = kb2 = cb1 = cb2 = m_bp = 1.0
+    if not fm:
+        mf = kf = cf = 1.0
+        uf, ufd = 0.0, 0.0
+    acc, disp = _integrate(Xw_all, r_all, Xa, norm, kn, Phi_s, 2 * zeta_r * om_n, om_n ** 2, dt, C_H,
+                           q, qd, us, usd, ub, ubd, u1, u1d, u2, u2d, u3, u3d,
+                           k_p, c_p, kbal, cbal, gap, voidless, m_s, k2, c2, k3, c3, m1w, m2, m3, G,
+                           bp, kb1, kb2, cb1, cb2, m_bp, fm, mf, kf, cf, float(uf), float(ufd), j0)
     # recording chain: anti-alias decimation to FS, optional low-pass, noise
     a = signal.decimate(acc, SUB, ftype="fir", zero_phase=True)
     i0 = int(0.02 * FS)                                             # drop the filter edge
@@ -318,6 +281,102 @@ def simulate_passage(scn: Scenario, hidden: Hidden, reported_speed: float, seed:
     prof = RailProfileSamples(position=xp.tolist(), elevation=zp.tolist())
     return [rec], t_first, prof, {"true_speed": v, "t_first": t_first,
                                   "sleeper_displacement": disp[::SUB][i0:]}
+
+
+@numba.njit(cache=True)
+def _integrate(Xw_all, r_all, Xa, norm, kn, Phi_s, twozo, om2, dt, C_H,
+               q, qd, us, usd, ub, ubd, u1, u1d, u2, u2d, u3, u3d,
+               k_p, c_p, kbal, cbal, gap, voidless, m_s, k2, c2, k3, c3, m1w, m2, m3, G,
+               bp, kb1, kb2, cb1, cb2, m_bp, fm, mf, kf, cf, uf, ufd, j0):
+    """The time loop of :func:`simulate_passage` (symplectic Euler), compiled: the same
+    equations step by step as the NumPy loop it replaced (which took ~50 s per passage, a
+    third of each world-1 diagnosis test); sums run in a fixed order, so a result differs from
+    that loop's only by rounding. Returns the recorded acceleration (upward positive) and the
+    sensor sleeper's displacement at every step. The state arrays are advanced in place."""
+    nw, nsteps = Xw_all.shape
+    ns, nm = Phi_s.shape
+    acc = np.zeros(nsteps)
+    disp = np.zeros(nsteps)
+    Phi_w = np.empty((nw, nm))
+    wr_s = np.empty(ns); wrd_s = np.empty(ns); F_top = np.empty(ns); F_low = np.empty(ns)
+    ubdd = np.empty(ns); usdd = np.empty(ns); Fc = np.empty(nw); qdd = np.empty(nm)
+    for i in range(nsteps):
+        for w in range(nw):
+            x = Xw_all[w, i] - Xa
+            for n in range(nm):
+                Phi_w[w, n] = norm * math.sin(x * kn[n])
+        for j in range(ns):
+            a = 0.0
+            b = 0.0
+            for n in range(nm):
+                a += Phi_s[j, n] * q[n]
+                b += Phi_s[j, n] * qd[n]
+            wr_s[j] = a
+            wrd_s[j] = b
+        for w in range(nw):
+            a = 0.0
+            for n in range(nm):
+                a += Phi_w[w, n] * q[n]
+            d = u1[w] - a + r_all[w, i]
+            Fc[w] = C_H * max(d, 0.0) ** 1.5
+        for j in range(ns):
+            if bp:
+                F_top[j] = kb1 * (wr_s[j] - ub[j]) + cb1 * (wrd_s[j] - ubd[j])   # on rail, up
+                F_low[j] = kb2 * (ub[j] - us[j]) + cb2 * (ubd[j] - usd[j])
+                ubdd[j] = (F_top[j] - F_low[j]) / m_bp
+            else:
+                F_top[j] = k_p * (wr_s[j] - us[j]) + c_p[j] * (wrd_s[j] - usd[j])
+                F_low[j] = F_top[j]
+            pen = us[j] - gap[j]
+            # preloaded ballast stays in contact; a voided sleeper's ballast has no preload: it
+            # pushes, never pulls (unilateral Kelvin–Voigt contact; the damper alone would
+            # otherwise hold a rebounding sleeper down)
+            if voidless[j] or pen > 0:
+                Fb = kbal[j] * pen + cbal[j] * usd[j]
+            else:
+                Fb = 0.0
+            if not voidless[j]:
+                Fb = max(Fb, 0.0)
+            usdd[j] = (F_low[j] - Fb) / m_s
+        for n in range(nm):
+            a = 0.0
+            for w in range(nw):
+                a += Phi_w[w, n] * Fc[w]
+            b = 0.0
+            for j in range(ns):
+                b += Phi_s[j, n] * F_top[j]
+            qdd[n] = a - b - twozo[n] * qd[n] - om2[n] * q[n]
+        for n in range(nm):
+            qd[n] += dt * qdd[n]
+            q[n] += dt * qd[n]
+        for j in range(ns):
+            usd[j] += dt * usdd[j]
+            us[j] += dt * usd[j]
+            if bp:
+                ubd[j] += dt * ubdd[j]
+                ub[j] += dt * ubd[j]
+        for w in range(nw):
+            Fsusp = k2 * (u2[w] - u1[w]) + c2 * (u2d[w] - u1d[w])
+            F3 = k3 * (u3[w] - u1[w]) + c3 * (u3d[w] - u1d[w])
+            u1dd = (m1w * G + Fsusp + F3 - Fc[w]) / m1w
+            u2dd = (m2 * G - Fsusp) / m2
+            u3dd = (m3 * G - F3) / m3
+            u1d[w] += dt * u1dd
+            u1[w] += dt * u1d[w]
+            u2d[w] += dt * u2dd
+            u2[w] += dt * u2d[w]
+            u3d[w] += dt * u3dd
+            u3[w] += dt * u3d[w]
+        if fm:
+            Ff = kf * (uf - us[j0]) + cf * (ufd - usd[j0])
+            ufdd = -Ff / mf
+            ufd += dt * ufdd
+            uf += dt * ufd
+            acc[i] = -ufdd
+        else:
+            acc[i] = -usdd[j0]
+        disp[i] = us[j0]
+    return acc, disp
 
 
 def roughness_only(rng_site_seed, xg, rms):
