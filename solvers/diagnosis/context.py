@@ -69,13 +69,20 @@ def _bands(f_min, f_max):
 
 
 def _band_power(P, f, bands):
+    """Mean of ``P`` over the bins of each band [lo, hi) of the ascending frequencies ``f``; a
+    band with no bin takes its nearest bin(s) to the band centre. The bins of a band are a
+    contiguous slice (``f`` is sorted), so no mask over all bins is built per band."""
     lo, hi = bands
     out = np.empty(lo.size)
-    for i, (a, b) in enumerate(zip(lo, hi)):
-        m = (f >= a) & (f < b)
-        if not m.any():
-            m = np.abs(f - math.sqrt(a * b)) == np.min(np.abs(f - math.sqrt(a * b)))
-        out[i] = np.mean(P[m])
+    i0 = np.searchsorted(f, lo, side="left")
+    i1 = np.searchsorted(f, hi, side="left")
+    for i in range(lo.size):
+        if i1[i] > i0[i]:
+            out[i] = np.mean(P[i0[i]:i1[i]])
+        else:
+            c = math.sqrt(lo[i] * hi[i])
+            m = np.abs(f - c) == np.min(np.abs(f - c))
+            out[i] = np.mean(P[m])
     return out
 
 
