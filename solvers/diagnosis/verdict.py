@@ -176,7 +176,7 @@ def clipping_reasons(passages) -> list[str]:
 #: 30 Hz, and what a passing train leaves there is the quasi-static deflection of the rail and
 #: sleeper, whose acceleration is of order w·(2π f)² (1 mm at 2 Hz: 0.16 m/s²). On the
 #: records this was checked on (world 1, the README example, world-2 tuning cases without
-#: drift) that content is 0.1–6 % of the in-band RMS. A channel whose content there, after the
+#: drift) that content is 0.1–9 % of the in-band RMS (t-drift-0: 1.7 and 2.1). A channel whose content there, after the
 #: mean and a straight line are removed (a DC-coupled sensor's gravity, a linear thermal
 #: zero shift: both harmless to the band analysis), exceeds WANDER_RATIO of its in-band RMS
 #: carries a signal that is not the track's; the verdict says so (docs/diagnosis.md "Verdict").
