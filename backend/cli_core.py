@@ -11,6 +11,7 @@ import csv
 import json
 import sys
 import time
+import warnings
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -21,10 +22,25 @@ class UserError(Exception):
 
 
 def _analysis_kinds() -> set[str]:
-    import typing
+    from solvers.config import analysis_kinds
+    return set(analysis_kinds())
 
-    from solvers.config import Analysis
-    return {t.model_fields["kind"].default for t in typing.get_args(typing.get_args(Analysis)[0])}
+
+def load_plugins() -> list[str]:
+    """The analysis plug-ins every subcommand knows: ``trackvib.analyses`` entry points and
+    ``TRACKVIB_ANALYSIS_MODULES`` (the service's setting), so ``trackvib run``, ``schema`` and
+    ``metrics`` accept and list their kinds as the service does (docs/plugins.md)."""
+    from backend.core.settings import Settings
+    from solvers.run import load_plugins as load
+    try:
+        modules = Settings().analysis_modules
+    except ValidationError as exc:
+        e = exc.errors()[0]
+        raise UserError(f"TRACKVIB_{'_'.join(str(p) for p in e['loc']).upper()}: {e['msg']}") from None
+    try:
+        return load(modules, builtin=False)
+    except ImportError as exc:
+        raise UserError(f"analysis plug-in: {exc} (TRACKVIB_ANALYSIS_MODULES or a trackvib.analyses entry point)") from None
 
 
 def format_validation_error(exc: ValidationError, prefix: str = "") -> str:
@@ -66,9 +82,15 @@ def load_scenario(path: str | None = None, preset: str | None = None):
         except ValueError as exc:
             raise UserError(f"{path}: {exc}") from None
     try:
-        return Scenario.model_validate(data)
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always", DeprecationWarning)
+            sc = Scenario.model_validate(data)
     except ValidationError as exc:
         raise UserError(f"{path}: " + format_validation_error(exc)) from None
+    for w in seen:  # e.g. a rail profile written with x/z: it loads, and the user learns the new names
+        if issubclass(w.category, DeprecationWarning):
+            print(f"trackvib: warning: {path}: {w.message}", file=sys.stderr)
+    return sc
 
 
 def write_outputs(result, out: Path, html: bool = True) -> list[Path]:

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from solvers.config import RailProfileSamples
+from solvers.timeseries import RailProfile
 from solvers.passage import run_passage, track_spring
 from solvers.presets import get_preset
 from solvers.vehicle.quarter_car import quarter_car_frf
@@ -30,7 +30,7 @@ TARGET = 75.0  # [m/s²], paper 000 tables 3–4 (modelled max peak 75–76)
 
 def sine_profile(wavelength, amplitude, length=120.0, dx=0.01):
     x = np.arange(0.0, length + 1e-9, dx)
-    return RailProfileSamples(position=x.tolist(), elevation=(amplitude * np.sin(2 * math.pi * x / wavelength)).tolist())
+    return RailProfile(position=x, elevation=amplitude * np.sin(2 * math.pi * x / wavelength))
 
 
 def sleeper_peak(s):

@@ -11,13 +11,15 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
+import typing
 from typing import Annotated, Literal, Optional, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from solvers.constants import RAIL_STEEL_DENSITY, RAIL_STEEL_YOUNG_MODULUS, STANDARD_GRAVITY
-from solvers.timeseries import TimeSeries
+from solvers.timeseries import RailProfile, TimeSeries
 from solvers.track.config import Defects, TimeDomainOptions
 
 G_STANDARD = STANDARD_GRAVITY  # standard gravity [m/s²], solvers.constants
@@ -203,27 +205,6 @@ class Train(_Model):
 
 
 # --------------------------------------------------------------------------- irregularity
-class RailProfileSamples(_Model):
-    """A measured vertical rail profile: elevation z(x) at any sampling."""
-
-    position: list[float] = Field(..., min_length=2, description="Positions along the track, strictly increasing [m]")
-    elevation: list[float] = Field(..., min_length=2, description="Vertical rail profile (elevation, up positive) [m]")
-
-    @model_validator(mode="after")
-    def _check(self):
-        x, z = np.asarray(self.position, float), np.asarray(self.elevation, float)
-        if x.shape != z.shape:
-            raise ValueError(f"rail_profile: position has {x.size} values but elevation has {z.size}")
-        if not np.all(np.isfinite(x)):
-            raise ValueError("rail_profile.position: contains NaN or infinite values")
-        if not np.all(np.isfinite(z)):
-            raise ValueError("rail_profile.elevation: contains NaN or infinite values")
-        if np.any(np.diff(x) <= 0):
-            i = int(np.argmax(np.diff(x) <= 0))
-            raise ValueError(f"rail_profile.position: must be strictly increasing (value {i+1} = {x[i+1]} follows {x[i]})")
-        return self
-
-
 class RandomRoughness(_Model):
     """Random vertical rail roughness generated from a seed."""
 
@@ -347,13 +328,67 @@ from solvers.turnout.config import ModesAnalysis, TurnoutImpactAnalysis, Turnout
 from solvers.vehicle_dynamics.config import VehicleDynamicsAnalysis  # noqa: E402  (paper 003)
 from solvers.transfer.config import DecayRateAnalysis, HammerRecordAnalysis, LaserRecordAnalysis  # noqa: E402  (measured hammer tests, docs/hammer.md)
 
-Analysis = Annotated[
-    Union[PassageAnalysis, TimeDomainAnalysis, ReceptanceAnalysis, HammerAnalysis,
-          LaserScanAnalysis, CalibrationAnalysis, SweepAnalysis, DiagnoseAnalysis, RigAnalysis,
-          ModesAnalysis, TurnoutImpactAnalysis, TurnoutPassageAnalysis, VehicleDynamicsAnalysis,
-          HammerRecordAnalysis, DecayRateAnalysis, LaserRecordAnalysis],
-    Field(discriminator="kind"),
-]
+# --------------------------------------------------------------------------- the analysis registry
+#: kind -> config model of every analysis a Scenario accepts: the built-in ones below, then the
+#: plug-ins (``solvers.run.register_analysis``, docs/plugins.md). ``Analysis``, the discriminated
+#: union of ``Scenario.analysis``, is built from it and rebuilt when a plug-in adds a kind.
+_ANALYSIS_MODELS: dict[str, type[BaseModel]] = {}
+_KIND = re.compile(r"[a-z][a-z0-9_]{0,49}\Z")
+
+
+def _kind_of(model: type) -> str:
+    f = getattr(model, "model_fields", {}).get("kind") if isinstance(model, type) else None
+    if f is None or not isinstance(f.default, str) or typing.get_args(f.annotation) != (f.default,):
+        raise TypeError(f"{getattr(model, '__name__', model)!r}: an analysis config is a pydantic model with a field "
+                        "kind: Literal['<name>'] = '<name>'")
+    if not _KIND.match(f.default):
+        raise ValueError(f"kind: {f.default!r}: lower-case letters, digits and '_', starting with a letter, at most 50")
+    return f.default
+
+
+def register_analysis_model(model: type[BaseModel]) -> str:
+    """Add an analysis config model to the ``Scenario.analysis`` union; returns its kind.
+
+    The model needs ``kind: Literal['<name>'] = '<name>'``. Registering the same class again
+    is a no-op (a module imported twice); another class for a kind already taken is refused
+    (ValueError): a plug-in cannot silently replace a built-in analysis' contract."""
+    kind = _kind_of(model)
+    old = _ANALYSIS_MODELS.get(kind)
+    if old is model:
+        return kind
+    if old is not None:
+        raise ValueError(f"kind: {kind!r} is already the analysis {old.__module__}.{old.__qualname__}; "
+                         f"{model.__module__}.{model.__qualname__} needs another kind")
+    _ANALYSIS_MODELS[kind] = model
+    if "Scenario" in globals():  # a plug-in after the contract was built: rebuild it
+        _rebuild_analysis_union()
+    return kind
+
+
+def analysis_kinds() -> list[str]:
+    """Every analysis kind a Scenario accepts (built-in first, then plug-ins, in registration order)."""
+    return list(_ANALYSIS_MODELS)
+
+
+def analysis_model(kind: str) -> type[BaseModel]:
+    """The config model of analysis ``kind``; ValueError naming the kinds when unknown."""
+    if kind not in _ANALYSIS_MODELS:
+        raise ValueError(f"analysis.kind: {kind!r} is not an analysis kind; kinds: {', '.join(_ANALYSIS_MODELS)}")
+    return _ANALYSIS_MODELS[kind]
+
+
+def _analysis_union():
+    return Annotated[Union[tuple(_ANALYSIS_MODELS.values())], Field(discriminator="kind")]
+
+
+for _m in (PassageAnalysis, TimeDomainAnalysis, ReceptanceAnalysis, HammerAnalysis,
+           LaserScanAnalysis, CalibrationAnalysis, SweepAnalysis, DiagnoseAnalysis, RigAnalysis,
+           ModesAnalysis, TurnoutImpactAnalysis, TurnoutPassageAnalysis, VehicleDynamicsAnalysis,
+           HammerRecordAnalysis, DecayRateAnalysis, LaserRecordAnalysis):
+    register_analysis_model(_m)
+del _m
+
+Analysis = _analysis_union()
 
 
 class Scenario(_Model):
@@ -365,7 +400,7 @@ class Scenario(_Model):
     train: Train = Field(..., description="Train consist [-]")
     contact: Contact = Field(default_factory=Contact, description="Wheel–rail contact [-]")
     speed: Pos = Field(..., description="Train speed [m/s]")
-    rail_profile: Optional[RailProfileSamples] = Field(None, description="Measured vertical rail profile [-]")
+    rail_profile: Optional[RailProfile] = Field(None, description="Measured vertical rail profile: position [m] and elevation [m] (solvers.timeseries.RailProfile) [-]")
     roughness: Optional[RandomRoughness] = Field(None, description="Random rail roughness [-]")
     defects: Defects = Field(default_factory=Defects, description="Track and wheel defects (time-domain model) [-]")
     sensors: list[Sensor] = Field(default_factory=lambda: [Sensor(name="sleeper")], min_length=1, description="Sensors [-]")
@@ -385,6 +420,52 @@ class Scenario(_Model):
     def scenario_hash(self) -> str:
         """SHA-256 of the canonical JSON (provenance and result cache key)."""
         return hashlib.sha256(canonical_json(self).encode()).hexdigest()
+
+
+def _refers_to(annotation, targets: tuple) -> bool:
+    """Whether a type annotation mentions one of ``targets`` (through Optional, list, dict...)."""
+    if isinstance(annotation, type) and issubclass(annotation, targets):
+        return True
+    return any(_refers_to(a, targets) for a in typing.get_args(annotation))
+
+
+def _models_below(cls: type) -> list[type]:
+    out, stack = [], list(cls.__subclasses__())
+    while stack:
+        c = stack.pop()
+        out.append(c)
+        stack.extend(c.__subclasses__())
+    return out
+
+
+def _rebuild_analysis_union() -> None:
+    """Rebuild ``Scenario`` with the union of the registered kinds, then every model that holds
+    a Scenario (the API's JobCreate, the diagnosis inputs...), transitively: pydantic copies a
+    field model's schema into the holder's when the holder is built."""
+    global Analysis
+    Analysis = _analysis_union()
+    Scenario.model_fields["analysis"].annotation = typing.get_args(Analysis)[0]
+    Scenario.model_rebuild(force=True)
+    done: tuple = (Scenario,)
+    while True:
+        holders = [m for m in _models_below(BaseModel) if m not in done and not m.__pydantic_generic_metadata__["origin"]
+                   and any(_refers_to(f.annotation, done) for f in m.model_fields.values())]
+        if not holders:
+            return
+        for m in holders:
+            m.model_rebuild(force=True)
+        done += tuple(holders)
+
+
+def __getattr__(name: str):
+    # RailProfileSamples(position, elevation) was this module's copy of the profile model;
+    # the one model is solvers.timeseries.RailProfile (same field names). Removed in 1.0.
+    if name == "RailProfileSamples":
+        import warnings
+        warnings.warn("solvers.config.RailProfileSamples is deprecated; use solvers.timeseries.RailProfile "
+                      "(the same fields: position, elevation)", DeprecationWarning, stacklevel=2)
+        return RailProfile
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def canonical_json(model: BaseModel) -> str:

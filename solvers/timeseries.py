@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Annotated, Any, Literal
+import warnings
+from typing import Annotated, Any, Literal, Optional
 
 import numpy as np
 from pydantic import (
@@ -33,6 +34,7 @@ from pydantic import (
     PlainValidator,
     WithJsonSchema,
     field_validator,
+    model_serializer,
     model_validator,
 )
 
@@ -51,6 +53,7 @@ __all__ = [
     "convert_to_si",
     "parse_unit",
     "quantity_of_unit",
+    "upgrade_profile_dict",
 ]
 
 #: Standard acceleration of gravity [m/s^2]: :data:`solvers.constants.STANDARD_GRAVITY`.
@@ -468,47 +471,103 @@ class TimeSeries(BaseModel):
         return TimeSeries(**d)
 
 
-class RailProfile(BaseModel):
-    """Rail (or wheel) surface elevation against position, any sampling.
+#: Deprecated field names of :class:`RailProfile` -> their names (the measured-profile model of
+#: the readers used ``x``/``z`` before the one profile model; stored uploads and scenario JSON
+#: written with them still load: see :meth:`RailProfile._old_names`).
+RAIL_PROFILE_OLD_NAMES: dict[str, str] = {"x": "position", "z": "elevation"}
 
-    ``z[i]`` is the elevation [m] at position ``x[i]`` [m] along the rail; ``x`` strictly
-    increasing, so non-uniform survey spacing is allowed.
+
+def upgrade_profile_dict(d: dict[str, Any]) -> dict[str, Any]:
+    """A rail-profile dict with the deprecated keys ``x``/``z`` renamed to ``position``/``elevation``.
+
+    For data TrackVib wrote itself (stored uploads' ``series.json``): renamed without a warning,
+    since nobody has to change anything. A dict holding both spellings of one field is refused
+    (ValueError naming it). Other dicts are returned unchanged.
+    """
+    if not isinstance(d, dict) or not (RAIL_PROFILE_OLD_NAMES.keys() & d.keys()):
+        return d
+    out = dict(d)
+    for old, new in RAIL_PROFILE_OLD_NAMES.items():
+        if old in out:
+            if new in out:
+                raise ValueError(f"{new}: given twice, as '{new}' and as its deprecated name '{old}'; "
+                                 f"give '{new}' only")
+            out[new] = out.pop(old)
+    return out
+
+
+class RailProfile(BaseModel):
+    """Rail (or wheel) surface elevation against position, any sampling: the one profile model.
+
+    ``elevation[i]`` is the elevation of the running surface (up positive) [m] at
+    ``position[i]`` [m] along the track, ``position`` strictly increasing, so non-uniform
+    survey spacing is allowed. Used by the scenario (``rail_profile``, the diagnosis
+    passages), the rig (``analysis.profile``) and the readers (uploads).
+
+    The names ``x`` and ``z`` (the readers' model before there was one) are accepted as
+    deprecated aliases with a :class:`DeprecationWarning`; they will be refused in
+    TrackVib 1.0. The API and CLI report the warning (see ``docs/nomenclature.md``).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    x: FloatArray = Field(description="Position along the rail [m], strictly increasing")
-    z: FloatArray = Field(description="Elevation of the running surface [m]")
-    source: Source = Field(default_factory=Source, description="Provenance of the samples")
+    position: FloatArray = Field(description="Positions along the track, strictly increasing [m]",
+                                 json_schema_extra={"minItems": 2})
+    elevation: FloatArray = Field(description="Vertical rail profile: elevation of the running surface, "
+                                              "up positive [m]", json_schema_extra={"minItems": 2})
+    source: Optional[Source] = Field(None, description="Provenance of the samples (file, unit, processing); "
+                                                       "set by the readers [-]")
 
-    @field_validator("x")
+    @model_validator(mode="before")
     @classmethod
-    def _x_ok(cls, v: np.ndarray) -> np.ndarray:
+    def _old_names(cls, d: Any) -> Any:
+        if isinstance(d, dict) and RAIL_PROFILE_OLD_NAMES.keys() & d.keys():
+            old = sorted(RAIL_PROFILE_OLD_NAMES.keys() & d.keys())
+            d = upgrade_profile_dict(d)
+            warnings.warn(
+                f"rail profile: {' and '.join(repr(o) for o in old)} are deprecated names; write "
+                f"{' and '.join(repr(RAIL_PROFILE_OLD_NAMES[o]) for o in old)} (the old names are refused "
+                "from TrackVib 1.0)", DeprecationWarning, stacklevel=2)
+        return d
+
+    @field_validator("position")
+    @classmethod
+    def _position_ok(cls, v: np.ndarray) -> np.ndarray:
         if v.size < 2:
-            raise ValueError(f"x: at least 2 points are needed, got {v.size}")
-        _check_finite(v, "x")
+            raise ValueError(f"position: at least 2 points are needed, got {v.size}")
+        _check_finite(v, "position")
         d = np.diff(v)
         if (d <= 0).any():
             i = int(np.flatnonzero(d <= 0)[0])
             raise ValueError(
-                f"x: positions must be strictly increasing; x[{i + 1}] = {float(v[i + 1])!r} m "
-                f"does not exceed x[{i}] = {float(v[i])!r} m"
+                f"position: must be strictly increasing; position[{i + 1}] = {float(v[i + 1])!r} m "
+                f"does not exceed position[{i}] = {float(v[i])!r} m"
             )
         return v
 
-    @field_validator("z")
+    @field_validator("elevation")
     @classmethod
-    def _z_ok(cls, v: np.ndarray) -> np.ndarray:
-        _check_finite(v, "z")
+    def _elevation_ok(cls, v: np.ndarray) -> np.ndarray:
+        _check_finite(v, "elevation")
         return v
 
     @model_validator(mode="after")
     def _same_length(self) -> RailProfile:
-        if self.x.size != self.z.size:
+        if self.position.size != self.elevation.size:
             raise ValueError(
-                f"z: {self.z.size} elevations for {self.x.size} positions; lengths must match"
+                f"elevation: {self.elevation.size} elevations for {self.position.size} positions; "
+                "lengths must match"
             )
         return self
+
+    @model_serializer(mode="wrap")
+    def _drop_unset_source(self, handler):
+        # a profile typed into a scenario has no source: its JSON (and the scenario hash) stays
+        # {"position", "elevation"} as it was before the profile carried provenance
+        d = handler(self)
+        if isinstance(d, dict) and d.get("source", 0) is None:
+            d.pop("source")
+        return d
 
     def __eq__(self, other: object) -> bool:
         return _fields_equal(self, other)
@@ -516,14 +575,26 @@ class RailProfile(BaseModel):
     __hash__ = None  # type: ignore[assignment]  # holds arrays
 
     @property
+    def x(self) -> np.ndarray:
+        """Deprecated name of :attr:`position` (removed in TrackVib 1.0)."""
+        warnings.warn("RailProfile.x is deprecated; use RailProfile.position", DeprecationWarning, stacklevel=2)
+        return self.position
+
+    @property
+    def z(self) -> np.ndarray:
+        """Deprecated name of :attr:`elevation` (removed in TrackVib 1.0)."""
+        warnings.warn("RailProfile.z is deprecated; use RailProfile.elevation", DeprecationWarning, stacklevel=2)
+        return self.elevation
+
+    @property
     def n_points(self) -> int:
         """Number of points."""
-        return int(self.x.size)
+        return int(self.position.size)
 
     @property
     def length(self) -> float:
-        """Surveyed length ``x[-1] - x[0]`` [m]."""
-        return float(self.x[-1] - self.x[0])
+        """Surveyed length ``position[-1] - position[0]`` [m]."""
+        return float(self.position[-1] - self.position[0])
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict (arrays as lists of numbers)."""
@@ -531,5 +602,6 @@ class RailProfile(BaseModel):
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> RailProfile:
-        """Inverse of :meth:`to_dict`; validates."""
-        return cls.model_validate(d)
+        """Inverse of :meth:`to_dict`; validates. Stored dicts with the deprecated keys
+        ``x``/``z`` load without a warning (:func:`upgrade_profile_dict`)."""
+        return cls.model_validate(upgrade_profile_dict(d))

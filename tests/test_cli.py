@@ -182,3 +182,23 @@ def test_laser_command_estimates_a_compliance(tmp_path, capsys):
     assert main(["laser", str(p), "--force-channel", "Fc", "--velocity-channel", "ldv", "--wheel-position", "0",
                  "--hammer", str(p), "--hammer-force-channel", "X", "--hammer-response-channel", "ldv"]) == 2
     assert "--hammer-force-channel: laser.csv has no channel 'X'" in capsys.readouterr().err
+
+
+def test_scenario_file_with_the_old_profile_names_loads_with_a_warning(tmp_path, capsys):
+    """A scenario JSON written when the rail profile's arrays were x/z still loads, to the same
+    scenario (same hash), and the command line says which names to write instead."""
+    from backend.cli_core import load_scenario
+    from solvers.presets import get_preset
+    ref = get_preset("solares-feve")
+    d = ref.model_dump(mode="json")
+    prof = d["rail_profile"]
+    d["rail_profile"] = {"x": prof["position"], "z": prof["elevation"]}
+    p = tmp_path / "old.json"
+    p.write_text(json.dumps(d))
+    sc = load_scenario(str(p))
+    assert sc.scenario_hash() == ref.scenario_hash()
+    err = capsys.readouterr().err
+    assert "warning" in err and "'x' and 'z' are deprecated" in err and "'position' and 'elevation'" in err
+    p.write_text(json.dumps(ref.model_dump(mode="json")))
+    assert load_scenario(str(p)).scenario_hash() == ref.scenario_hash()
+    assert "deprecated" not in capsys.readouterr().err

@@ -23,7 +23,7 @@ LIST_LIMITS = {
     "Scenario": {"sensors": "max_sensors"},
     "Train": {"cars": "max_cars"},
     "Track": {"layers": "max_layers"},
-    "RailProfileSamples": {"position": "max_profile_points", "elevation": "max_profile_points"},
+    "RailProfile": {"position": "max_profile_points", "elevation": "max_profile_points"},
 }
 
 ERROR = {"description": "", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorOut"}}}}

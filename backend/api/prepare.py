@@ -17,9 +17,9 @@ so that an oversized request costs little:
 """
 from __future__ import annotations
 
-import importlib
 import json
 import math
+import warnings
 from typing import Any, Optional
 
 from pydantic import ValidationError
@@ -28,14 +28,16 @@ from .errors import RequestError, clean_errors, error
 
 #: Lists of a scenario with their own limit: (path, limit key, setting name). A ``*``
 #: matches every item of a list.
+#: Where a scenario holds a rail profile (solvers.timeseries.RailProfile).
+_PROFILES = (("rail_profile",), ("analysis", "passages", "*", "rail_profile"), ("analysis", "profile"))
+#: The profile's arrays, in today's spelling and the deprecated one (x, z) that still loads.
+_PROFILE_ARRAYS = ("position", "elevation", "x", "z")
 SIZED = (
     (("sensors",), "max_sensors", "TRACKVIB_MAX_SENSORS"),
     (("train", "cars"), "max_cars", "TRACKVIB_MAX_CARS"),
     (("track", "layers"), "max_layers", "TRACKVIB_MAX_LAYERS"),
-    (("rail_profile", "position"), "max_profile_points", "TRACKVIB_MAX_PROFILE_POINTS"),
-    (("rail_profile", "elevation"), "max_profile_points", "TRACKVIB_MAX_PROFILE_POINTS"),
-    (("analysis", "passages", "*", "rail_profile", "position"), "max_profile_points", "TRACKVIB_MAX_PROFILE_POINTS"),
-    (("analysis", "passages", "*", "rail_profile", "elevation"), "max_profile_points", "TRACKVIB_MAX_PROFILE_POINTS"),
+    *((where + (name,), "max_profile_points", "TRACKVIB_MAX_PROFILE_POINTS")
+      for where in _PROFILES for name in _PROFILE_ARRAYS),
 )
 #: Lists whose items are numbers of a record (bounded by the body size and the cost model).
 _DATA_KEYS = {"data", "position", "elevation", "values", "x", "z"}
@@ -135,8 +137,9 @@ def _field_error(exc: ValueError, prefix: list, type_: str = "value_error") -> R
 
 
 def import_modules(modules: list[str]) -> None:
-    for m in modules:
-        importlib.import_module(m)
+    """The analysis plug-ins: entry points and TRACKVIB_ANALYSIS_MODULES (solvers.run.load_plugins)."""
+    from solvers import run as srun
+    srun.load_plugins(modules)
 
 
 def prepare_job(body: bytes, limits: dict, uploads: Optional[dict] = None) -> dict:
@@ -160,9 +163,13 @@ def prepare_job(body: bytes, limits: dict, uploads: Optional[dict] = None) -> di
     if isinstance(d.get("scenario"), dict):
         check_sizes(d["scenario"], limits, ["body", "scenario"])
     try:
-        req = JobCreate.model_validate(d)
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always", DeprecationWarning)
+            req = JobCreate.model_validate(d)
     except ValidationError as exc:
         raise RequestError(422, clean_errors(exc.errors(), ["body"])) from None
+    # deprecated spellings that still load (a rail profile's x/z): the API says so in a header
+    deprecations = list(dict.fromkeys(str(w.message) for w in seen if issubclass(w.category, DeprecationWarning)))
     prefix = ["body", "scenario"]
     scenario = req.scenario
     if req.preset is not None:
@@ -200,7 +207,7 @@ def prepare_job(body: bytes, limits: dict, uploads: Optional[dict] = None) -> di
     import hashlib
     return {"kind": scenario.analysis.kind, "scenario_json": text,
             "scenario_hash": hashlib.sha256(text.encode()).hexdigest(),
-            "name": req.name or scenario.name, "use_cache": req.use_cache,
+            "name": req.name or scenario.name, "use_cache": req.use_cache, "deprecations": deprecations,
             "cost": {"memory [bytes]": cost.memory, "seconds [s]": cost.seconds, "field": cost.field,
                      "detail": cost.detail}}
 
@@ -251,7 +258,7 @@ def write_series_json(series: list, path) -> None:
     with open(tmp, "w") as fh:
         fh.write("[")
         for k, s in enumerate(series):
-            arrays = [n for n in ("data", "x", "z") if n in type(s).model_fields]
+            arrays = [n for n in ("data", "position", "elevation") if n in type(s).model_fields]
             head = s.model_dump(mode="json", exclude=set(arrays))
             fh.write(("," if k else "") + json.dumps(head)[:-1])
             for n in arrays:
@@ -302,6 +309,24 @@ def read_upload(path: str, filename: str, kind: str, unit, quantity, fs, channel
     del data
     write_series_json(series, p.parent / "series.json")
     return {"format": fmt, "channels": [_channel_info(s) for s in series]}
+
+
+def upgrade_stored_profile(path: str) -> bool:
+    """Rewrite a rail-profile upload's ``series.json`` written with the deprecated keys
+    ``x``/``z`` in today's spelling (``position``/``elevation``); True if it did.
+
+    Nothing is lost: the numbers are the same (validated by the one profile model, then
+    written by :func:`write_series_json`, temporary name then rename), and the uploaded file
+    (``original``) stays beside it. A file already in today's spelling is left alone."""
+    from pathlib import Path
+
+    from solvers.timeseries import RAIL_PROFILE_OLD_NAMES, RailProfile
+    p = Path(path)
+    series = json.loads(p.read_text())
+    if not any(isinstance(s, dict) and RAIL_PROFILE_OLD_NAMES.keys() & s.keys() for s in series):
+        return False
+    write_series_json([RailProfile.from_dict(s) for s in series], p)
+    return True
 
 
 def preview_upload(path: str, filename: str, options: dict) -> dict:

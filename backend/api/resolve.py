@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Callable
 
 from solvers.config import Scenario
+from solvers.timeseries import upgrade_profile_dict
 
 from .errors import RequestError
 
@@ -82,6 +83,8 @@ def _reader(uploads: Uploads) -> Callable[[str, str], tuple[list[dict], str]]:
         if m is None:
             raise RequestError(404, f"{field}: measurement {mid!r} not found (upload it to /api/v1/measurements)")
         s = json.loads(Path(m["path"]).read_text())
+        if m["kind"] == "profile":  # uploads stored before the one profile model say x, z
+            s = [upgrade_profile_dict(x) for x in s]
         if channel:
             s = [x for x in s if x.get("channel") == channel]
             if not s:
@@ -142,7 +145,7 @@ def resolve_with(scenario: Scenario, uploads: Uploads) -> Scenario:
                 s, mkind = read(p.pop("rail_profile_id"), f"analysis.passages.{i}.rail_profile_id")
                 if mkind != "profile":
                     raise RequestError(422, f"analysis.passages.{i}.rail_profile_id: not a rail profile upload")
-                p["rail_profile"] = _place_survey(s[0]["x"], s[0]["z"], p, i)
+                p["rail_profile"] = _place_survey(s[0]["position"], s[0]["elevation"], p, i)
             out.append(p)
         d["analysis"]["passages"] = out
         return Scenario.model_validate(d)
@@ -154,7 +157,7 @@ def resolve_with(scenario: Scenario, uploads: Uploads) -> Scenario:
             if mkind != "profile":
                 raise RequestError(422, f"analysis.profile_id: {a.profile_id!r} is a time series, not a rail profile "
                                         "(upload the profile with kind 'profile', or use input 'record')")
-            d["analysis"]["profile"] = {"x": series[0]["x"], "z": series[0]["z"]}
+            d["analysis"]["profile"] = series[0]  # with its source: the file, units and processing
         else:
             series, mkind = read(a.measurement_id, "analysis.measurement_id")
             if mkind != "measurement":
@@ -176,7 +179,7 @@ def resolve_with(scenario: Scenario, uploads: Uploads) -> Scenario:
             if mkind != "profile":
                 raise RequestError(422, f"analysis.irregularities.survey_ids.{form}: {ref!r} is a time series, not a profile "
                                         "(upload it with kind 'profile': a position column and the irregularity [m])")
-            prof[form] = (np.asarray(series[0]["x"], float), np.asarray(series[0]["z"], float))
+            prof[form] = (np.asarray(series[0]["position"], float), np.asarray(series[0]["elevation"], float))
         x = next(iter(prof.values()))[0]
         d = scenario.model_dump(mode="json")
         d["analysis"]["irregularities"]["survey"] = {"position": x.tolist(), **{
@@ -229,4 +232,4 @@ def _place_survey(x, z, p: dict, i: int) -> dict:
     sx = -1.0 if direction == "decreasing" else 1.0
     sz = -1.0 if positive == "down" else 1.0
     pts = sorted((sx * (float(a) - datum), sz * float(b)) for a, b in zip(x, z))
-    return {"position": [a for a, _ in pts], "elevation": [b for _, b in pts]}
+    return {"position": [a for a, _ in pts], "elevation": [b for _, b in pts]}  # solvers.timeseries.RailProfile

@@ -250,7 +250,7 @@ def read_profile(data: bytes, filename: str, *, unit: str | None = None,
     Returns
     -------
     RailProfile
-        Position ``x`` [m] (strictly increasing) and elevation ``z`` [m].
+        Position ``position`` [m] (strictly increasing) and ``elevation`` [m].
     """
     name = os.path.basename(filename) or "<data>"
     if len(data) == 0:

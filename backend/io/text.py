@@ -819,7 +819,7 @@ def read_profile_csv(data: bytes, filename: str, *, unit: str | None = None,
     src = Source(file_name=filename, format=FORMAT, original_unit=z.unit,
                  conversion_factor=plan.z_factor, history=history)
     try:
-        return RailProfile(x=x, z=tab.columns[z.index] * plan.z_factor * sign, source=src)
+        return RailProfile(position=x, elevation=tab.columns[z.index] * plan.z_factor * sign, source=src)
     except ValueError as exc:  # pydantic ValidationError is a ValueError
         raise MeasurementError(f"{filename}: {exc}") from None
 

@@ -252,7 +252,7 @@ export async function measurementData(id) {
       const t0 = s.t0 || 0;
       return { channel: s.channel, quantity: s.quantity, unit: s.unit, fs: s.fs, t0, y: s.data, x: s.data.map((_, k) => t0 + k / s.fs), profile: false };
     }
-    return { channel: s.channel || "profile", quantity: "elevation", unit: "m", fs: null, t0: null, x: s.x, y: s.z, profile: true };
+    return { channel: s.channel || "profile", quantity: "elevation", unit: "m", fs: null, t0: null, x: s.position, y: s.elevation, profile: true };
   });
 }
 

@@ -5,8 +5,8 @@ from typing import Optional
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from solvers.config import RailProfileSamples, Scenario
-from solvers.timeseries import TimeSeries
+from solvers.config import Scenario
+from solvers.timeseries import RailProfile, TimeSeries
 
 from solvers.diagnosis_schema import (CAUSES, MIN_GAIN_PCT, NONE, PRIMARY_METRIC,  # noqa: F401  (re-exported)
                                        UNEXPLAINED, DiagnosisOptions)
@@ -19,7 +19,7 @@ class MeasuredPassage(BaseModel):
     records: list[TimeSeries] = Field(..., min_length=1, description="Accelerograms; each channel name must equal a scenario sensor name [-]")
     reported_speed: float = Field(..., gt=0, allow_inf_nan=False, description="Train speed as reported [m/s]")
     first_axle_time: Optional[float] = Field(None, allow_inf_nan=False, description="Time the first axle passed the sensor, from a wheel detector [s] (same clock as the records' t0); None: found by alignment")
-    rail_profile: Optional[RailProfileSamples] = Field(None, description="Surveyed vertical rail profile, positions relative to the reference sleeper [m]")
+    rail_profile: Optional[RailProfile] = Field(None, description="Surveyed vertical rail profile, positions relative to the reference sleeper [m]")
 
     @field_validator("records")
     @classmethod

@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from solvers.config import (Ballast, Car, Contact, ContinuumLayer, PassageAnalysis, Rail,
-                            RailPad, RailProfileSamples, Scenario, Sensor, Sleeper, Track, Train)
+                            RailPad, Scenario, Sensor, Sleeper, Track, Train)
+from solvers.timeseries import RailProfile
 
 KMH = 1 / 3.6
 
@@ -39,7 +40,7 @@ def _modulus_for(k: float, h: float, nu: float) -> float:
     return e_oed * (1 + nu) * (1 - 2 * nu) / (1 - nu)
 
 
-def _profile(seed: int = 3800) -> RailProfileSamples:
+def _profile(seed: int = 3800) -> RailProfile:
     """60 m of jointed-rail profile at 0.05 m sampling, synthetic.
 
     Paper 000 fig. 4 (the measured profile) is not available as numbers, so this is an
@@ -62,7 +63,7 @@ def _profile(seed: int = 3800) -> RailProfileSamples:
     phase = rng.uniform(0, 2 * np.pi, k.size)
     r = np.fft.irfft(amp * np.exp(1j * phase), n)
     z += 0.5e-3 * r / r.std()
-    return RailProfileSamples(position=x.tolist(), elevation=z.tolist())
+    return RailProfile(position=x, elevation=z)
 
 
 def solares_feve() -> Scenario:

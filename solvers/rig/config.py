@@ -56,7 +56,7 @@ class RigAnalysis(_Model):
     position: float = Field(0.0, allow_inf_nan=False, description="Excitation point x_w along the track relative to the reference sleeper [m] (0: above a sleeper; half the spacing: mid-span)")
     input: Literal["synthetic", "profile", "record"] = Field("synthetic", description="r(t) from a synthetic irregularity spectrum, an irregularity profile e(x) read at the scenario speed (r = −e(v·t)), or a recorded relative displacement r(t) [-]")
     spectrum: IrregularitySpectrum = Field(default_factory=IrregularitySpectrum, description="Synthetic irregularity (input 'synthetic') [-]")
-    profile: Optional[RailProfile] = Field(None, description="Irregularity profile: position x [m] and elevation z (up positive) [m] (input 'profile') [-]")
+    profile: Optional[RailProfile] = Field(None, description="Irregularity profile: position [m] and elevation (up positive) [m] (input 'profile') [-]")
     profile_id: Optional[str] = Field(None, description="Id of an uploaded rail-profile CSV; the service resolves it into 'profile' [-]")
     record: Optional[TimeSeries] = Field(None, description="Recorded relative displacement r(t), wheel down relative to the rail positive [m] (input 'record') [-]")
     measurement_id: Optional[str] = Field(None, description="Id of an uploaded displacement record ('ID' or 'ID:channel'); the service resolves it into 'record' [-]")

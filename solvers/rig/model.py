@@ -98,7 +98,7 @@ def imposed_displacement(scenario: Scenario, a: RigAnalysis, t: np.ndarray):
     elif a.input == "profile":
         if a.profile is None:
             raise ValueError("analysis.profile_id: the upload was not resolved (submit through the service, or give analysis.profile)")
-        xp, zp = np.asarray(a.profile.x), np.asarray(a.profile.z)
+        xp, zp = np.asarray(a.profile.position), np.asarray(a.profile.elevation)
         need = v * T
         if xp[-1] - xp[0] < need:
             raise ValueError(f"analysis.profile covers {xp[-1] - xp[0]:.1f} m; {a.duration} s at {v} m/s need {need:.1f} m "

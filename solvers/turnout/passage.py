@@ -24,7 +24,8 @@ import math
 
 import numpy as np
 
-from solvers.config import G_STANDARD, RailProfileSamples, Scenario
+from solvers.config import G_STANDARD, Scenario
+from solvers.timeseries import RailProfile
 from solvers.results import ProcessingStep, Provenance, Result
 from solvers.run import register
 
@@ -47,17 +48,17 @@ def crossing_elevation(s, d, L, dip_depth=0.0, dip_length=0.5, nose_rise=0.0, no
     return e
 
 
-def flange_bearing_profile(x_c: float, prof, span: float = 1e4) -> RailProfileSamples:
+def flange_bearing_profile(x_c: float, prof, span: float = 1e4) -> RailProfile:
     """A flange-bearing crossing: the contact path rises by ``lift`` over ``ramp_in``, stays for ``flat``
     and returns over ``ramp_out`` (piecewise linear: the wheel's vertical velocity changes by V·lift/ramp
     at each kink); the flat is centred on x_c [m]."""
     x0 = x_c - prof.flat / 2 - prof.ramp_in
     xs = [-span, x0, x0 + prof.ramp_in, x0 + prof.ramp_in + prof.flat, x0 + prof.ramp_in + prof.flat + prof.ramp_out, span]
     zs = [0.0, 0.0, prof.lift, prof.lift, 0.0, 0.0]
-    return RailProfileSamples(position=xs, elevation=zs)
+    return RailProfile(position=xs, elevation=zs)
 
 
-def crossing_profile(x_A: float, d: float, L: float, prof, span: float = 1e4, step: float = 1e-3) -> RailProfileSamples:
+def crossing_profile(x_A: float, d: float, L: float, prof, span: float = 1e4, step: float = 1e-3) -> RailProfile:
     """Samples of the crossing profile (module docstring) over ±span [m] around x_A [m]."""
     lo = -prof.dip_length if prof.dip_depth > 0 else 0.0
     hi = L + (prof.nose_length if prof.nose_rise > 0 else 0.0)
@@ -71,7 +72,7 @@ def crossing_profile(x_A: float, d: float, L: float, prof, span: float = 1e4, st
     xs = np.concatenate([[-span], before[:-1] if before.size else [], [-1e-6], [0.0], s, [hi + 1e-3], [span]]) + x_A
     zs = np.concatenate([[0.0], e_before[:-1] if before.size else [], [edge_lo], [-d], e, [0.0], [0.0]])
     keep = np.concatenate([[True], np.diff(xs) > 0])
-    return RailProfileSamples(position=xs[keep].tolist(), elevation=zs[keep].tolist())
+    return RailProfile(position=xs[keep], elevation=zs[keep])
 
 
 def run_turnout_passage(scenario: Scenario, progress=None) -> Result:

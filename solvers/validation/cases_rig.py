@@ -269,7 +269,7 @@ def load_sensor_shortfall():
 def rig_quasi_static():
     from scipy import signal
 
-    from solvers.config import Car, RailProfileSamples, Train
+    from solvers.config import Car, Train
     from solvers.presets.tradys import tradys
     from solvers.rig.config import RigAnalysis
     from solvers.rig.model import simulate_rig
@@ -284,9 +284,9 @@ def rig_quasi_static():
               unsprung_mass=1800.0, sprung_mass=9600.0, primary_stiffness=2.4e6, primary_damping=30e3)
     base = tradys().model_copy(update=dict(train=Train(cars=[car]), speed=v))
     opts = TimeDomainOptions(dt=1e-3, f_max=50.0, integrator="newmark", beam="euler", run_in=run_in, duration=T)
-    mov = simulate(base.model_copy(update=dict(rail_profile=RailProfileSamples(position=list(x), elevation=list(e)))), opts)
+    mov = simulate(base.model_copy(update=dict(rail_profile=RailProfile(position=x, elevation=e))), opts)
     keep = x >= -run_in
-    rig = RigAnalysis(input="profile", profile=RailProfile(x=x[keep], z=e[keep]), duration=T, taper=0.0,
+    rig = RigAnalysis(input="profile", profile=RailProfile(position=x[keep], elevation=e[keep]), duration=T, taper=0.0,
                       half_length=30.0, options=opts)
     rs = simulate_rig(base.model_copy(update=dict(analysis=rig)), rig)
     # the moving run removes the profile's mean, the rig its sampled part's mean: a constant offset of e only

@@ -407,7 +407,7 @@ def test_openapi_states_limits_and_every_response_code(app):
     comps = doc["components"]["schemas"]
     scen = comps.get("Scenario") or comps["Scenario-Input"]
     assert scen["properties"]["sensors"]["maxItems"] == 64
-    assert comps["RailProfileSamples"]["properties"]["position"]["maxItems"] == 200_000
+    assert comps["RailProfile"]["properties"]["position"]["maxItems"] == 200_000
     assert doc["paths"]["/api/v1/jobs"]["post"]["requestBody"]["content"]["application/json"]["schema"]["$ref"].endswith("JobCreate")
     for path, ops in doc["paths"].items():
         for method, op in ops.items():

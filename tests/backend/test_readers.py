@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -134,9 +135,9 @@ def test_profile_csv():
     p = read_profile(load("profile.csv"), "profile.csv")
     assert isinstance(p, RailProfile)
     assert p.n_points == 401 and p.length == pytest.approx(2.0)
-    np.testing.assert_allclose(np.diff(p.x), 0.005, rtol=1e-9)
+    np.testing.assert_allclose(np.diff(p.position), 0.005, rtol=1e-9)
     # 20 um corrugation, values printed with 6 decimals in um -> 5e-13 m
-    np.testing.assert_allclose(p.z, 20e-6 * np.sin(2 * np.pi * p.x / 0.1), atol=1e-12)
+    np.testing.assert_allclose(p.elevation, 20e-6 * np.sin(2 * np.pi * p.position / 0.1), atol=1e-12)
     assert p.source.original_unit == "um" and p.source.conversion_factor == 1e-6
 
 
@@ -199,12 +200,36 @@ def test_timeseries_time_vector_and_duration():
 
 
 def test_rail_profile_validation():
-    with pytest.raises(ValueError, match=r"x: positions must be strictly increasing"):
-        RailProfile(x=[0.0, 1.0, 1.0], z=[0.0, 0.0, 0.0])
-    with pytest.raises(ValueError, match=r"z: 2 elevations for 3 positions"):
-        RailProfile(x=[0.0, 1.0, 2.0], z=[0.0, 0.0])
-    p = RailProfile(x=[0.0, 0.3, 1.0], z=[0.0, 1e-6, 0.0])  # non-uniform spacing is fine
-    assert RailProfile.from_dict(json.loads(json.dumps(p.to_dict()))) .length == 1.0
+    with pytest.raises(ValueError, match=r"position: must be strictly increasing; position\[2\] = 1.0 m"):
+        RailProfile(position=[0.0, 1.0, 1.0], elevation=[0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"elevation: 2 elevations for 3 positions"):
+        RailProfile(position=[0.0, 1.0, 2.0], elevation=[0.0, 0.0])
+    with pytest.raises(ValueError, match=r"elevation: 1 non-finite value"):
+        RailProfile(position=[0.0, 1.0, 2.0], elevation=[0.0, float("nan"), 0.0])
+    p = RailProfile(position=[0.0, 0.3, 1.0], elevation=[0.0, 1e-6, 0.0])  # non-uniform spacing is fine
+    d = json.loads(json.dumps(p.to_dict()))
+    assert set(d) == {"position", "elevation"}  # no source given: none written (scenario hashes unchanged)
+    assert RailProfile.from_dict(d).length == 1.0
+
+
+def test_rail_profile_old_names_load_with_a_deprecation_warning():
+    """x/z, the readers' names before the one profile model: scenario JSON and stored uploads
+    written with them still load, to the same profile; a user's JSON gets a DeprecationWarning."""
+    new = RailProfile(position=[0.0, 0.3, 1.0], elevation=[0.0, 1e-6, 0.0])
+    with pytest.warns(DeprecationWarning, match=r"'x' and 'z' are deprecated names; write 'position' and 'elevation'"):
+        old = RailProfile.model_validate({"x": [0.0, 0.3, 1.0], "z": [0.0, 1e-6, 0.0]})
+    assert old == new and old.to_dict() == new.to_dict()
+    with pytest.warns(DeprecationWarning, match=r"'z' are deprecated"):
+        assert RailProfile(position=[0.0, 0.3, 1.0], z=[0.0, 1e-6, 0.0]) == new  # one old name
+    with pytest.warns(DeprecationWarning, match=r"RailProfile.z is deprecated; use RailProfile.elevation"):
+        assert new.z[1] == 1e-6  # code reading the old attribute names still works
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # stored data TrackVib wrote itself: no warning
+        assert RailProfile.from_dict({"x": [0.0, 0.3, 1.0], "z": [0.0, 1e-6, 0.0], "source": {}}).position[1] == 0.3
+    with pytest.raises(ValueError, match=r"position: given twice, as 'position' and as its deprecated name 'x'"):
+        RailProfile.from_dict({"x": [0.0, 1.0], "position": [0.0, 1.0], "elevation": [0.0, 0.0]})
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match=r"position: must be strictly increasing"):
+        RailProfile.model_validate({"x": [0.0, 2.0, 1.0], "z": [0.0, 0.0, 0.0]})  # old names, same checks
 
 
 # ---------------------------------------------------------------------------------------
@@ -533,7 +558,7 @@ def test_profile_errors():
     with pytest.raises(UnitError, match=r"column 'z'.*unit is missing"):
         read_profile(b"position [mm],z\n0,1\n1,2\n", "p.csv")
     p = read_profile(b"position [mm],z\n0,1\n1,2\n", "p.csv", unit="mm")
-    np.testing.assert_allclose(p.x, [0.0, 1e-3])
-    np.testing.assert_allclose(p.z, [1e-3, 2e-3])
+    np.testing.assert_allclose(p.position, [0.0, 1e-3])
+    np.testing.assert_allclose(p.elevation, [1e-3, 2e-3])
     with pytest.raises(MeasurementError, match=r"rail profiles are read from delimited text"):
         read_profile(load("sine.h5"), "sine.h5")

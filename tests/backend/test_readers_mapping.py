@@ -159,27 +159,27 @@ def test_profile_with_suffixes_mapping_and_sign():
     body = "\n".join(f"{a:.6f},{b:.9e},{-b:.9e}" for a, b in zip(x, z))
     p = read_profile(("x_m,z_mm\n" + "\n".join(f"{a:.6f},{b:.9e}" for a, b in zip(x, z))).encode(),
                      "p.csv")
-    np.testing.assert_allclose(p.x, x, rtol=1e-12)
-    np.testing.assert_allclose(p.z, z * 1e-3, rtol=1e-9)
+    np.testing.assert_allclose(p.position, x, rtol=1e-12)
+    np.testing.assert_allclose(p.elevation, z * 1e-3, rtol=1e-9)
     assert p.source.original_unit == "mm"
     # x_m, z_m: the "no position column"
     p2 = read_profile(("x_m,z_m\n" + "\n".join(f"{a:.6f},{b * 1e-3:.9e}" for a, b in
                                                zip(x, z))).encode(), "p.csv")
-    np.testing.assert_allclose(p2.z, z * 1e-3, rtol=1e-9)
+    np.testing.assert_allclose(p2.elevation, z * 1e-3, rtol=1e-9)
     two = ("chainage_km,zl_mm,zr_mm\n" + body).encode()
     with pytest.raises(MeasurementError, match=r"exactly one elevation column besides "
                                                r"'chainage_km'; found 2 \('zl_mm', 'zr_mm'\)"):
         read_profile(two, "two.csv")
     p3 = read_profile(two, "two.csv", elevation_column="zr_mm", sign={"zr_mm": -1})
-    np.testing.assert_allclose(p3.x, x * 1e3, rtol=1e-12)
-    np.testing.assert_allclose(p3.z, z * 1e-3, rtol=1e-9)  # -(-z)
+    np.testing.assert_allclose(p3.position, x * 1e3, rtol=1e-12)
+    np.testing.assert_allclose(p3.elevation, z * 1e-3, rtol=1e-9)  # -(-z)
     assert p3.source.history[-1].name == "sign"
     p4 = read_profile(two, "two.csv", columns={"zr_mm": None})
-    np.testing.assert_allclose(p4.z, z * 1e-3, rtol=1e-9)
+    np.testing.assert_allclose(p4.elevation, z * 1e-3, rtol=1e-9)
     with pytest.raises(MeasurementError, match=r"no position column.*position_column"):
         read_profile(b"km,z_mm\n0,1\n1,2\n", "k.csv")
     p5 = read_profile(b"km,z_mm\n0,1\n1,2\n", "k.csv", position_column="km", units={"km": "km"})
-    np.testing.assert_allclose(p5.x, [0.0, 1000.0])
+    np.testing.assert_allclose(p5.position, [0.0, 1000.0])
 
 
 def test_mapping_on_a_mat_file():

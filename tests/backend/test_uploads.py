@@ -159,10 +159,58 @@ def test_rig_refers_to_a_profile_or_a_displacement_record_by_id(c, app_env):
     jid = r.json()["id"]
     c.delete(f"/api/v1/jobs/{jid}", headers=A)
     stored = json.loads(app_env["app"].state.store.get(jid).scenario_json)
-    assert len(stored["analysis"]["profile"]["x"]) == prof["channels"][0]["n_samples"]
+    assert len(stored["analysis"]["profile"]["position"]) == prof["channels"][0]["n_samples"]
+    assert stored["analysis"]["profile"]["source"]["file_name"] == "profile.csv"  # the provenance goes along
     sc["analysis"].update(input="record", profile_id=None, measurement_id=acc["id"] + ":a1")
     r = c.post("/api/v1/jobs", json={"scenario": sc}, headers=A)
     assert r.status_code == 422 and "the rig imposes a displacement" in r.json()["detail"]
+
+
+def test_profile_stored_with_the_old_names_still_loads(c, app_env):
+    """A rail-profile upload stored before the one profile model (series.json with x/z) is
+    served as position/elevation, with the same numbers, and resolves into a rig job; a
+    scenario typed with x/z is accepted and stored in today's spelling."""
+    import json
+
+    from solvers.presets.tradys import tradys
+    A = app_env["alice"]
+    m = up(c, A, "profile.csv", (DATA / "profile.csv").read_bytes(), kind="profile").json()
+    new = c.get(f"/api/v1/measurements/{m['id']}/data", headers=A).json()["series"][0]
+    assert set(new) == {"position", "elevation", "source"}
+    f = app_env["settings"].data_dir / app_env["app"].state.store.measurement(m["id"], None).path / "series.json"
+    old = [{"source": new["source"], "x": new["position"], "z": new["elevation"]}]  # as written before
+    f.write_text(json.dumps(old))
+    got = c.get(f"/api/v1/measurements/{m['id']}/data", headers=A).json()["series"][0]
+    assert got == new  # same keys, same numbers
+    assert json.loads(f.read_text())[0].keys() == new.keys()  # rewritten once, in today's spelling
+    assert (f.parent / "original").read_bytes() == (DATA / "profile.csv").read_bytes()  # the upload itself stays
+    f.write_text(json.dumps(old))  # and an old file also resolves at submission, without the data route
+    sc = tradys().model_dump(mode="json")
+    sc["analysis"].update(input="profile", profile_id=m["id"])
+    r = c.post("/api/v1/jobs", json={"scenario": sc}, headers=A)
+    assert r.status_code == 202, r.text
+    c.delete(f"/api/v1/jobs/{r.json()['id']}", headers=A)
+    stored = json.loads(app_env["app"].state.store.get(r.json()["id"]).scenario_json)
+    assert stored["analysis"]["profile"]["position"] == new["position"]
+    # a scenario typed with the old names: accepted, stored with the new ones, same hash
+    sc = tradys().model_dump(mode="json")
+    sc["analysis"].update(input="profile", profile={"x": new["position"], "z": new["elevation"]})
+    r1 = c.post("/api/v1/jobs", json={"scenario": sc}, headers=A)
+    assert r1.status_code == 202, r1.text
+    c.delete(f"/api/v1/jobs/{r1.json()['id']}", headers=A)
+    assert "deprecated" in r1.headers.get("Warning", "") and "'position'" in r1.headers["Warning"]
+    sc["analysis"]["profile"] = {"position": new["position"], "elevation": new["elevation"]}
+    r2 = c.post("/api/v1/jobs", json={"scenario": sc}, headers=A)
+    assert r2.status_code == 202 and "Warning" not in r2.headers
+    c.delete(f"/api/v1/jobs/{r2.json()['id']}", headers=A)
+    assert r1.json()["scenario_hash"] == r2.json()["scenario_hash"]
+    stored = json.loads(app_env["app"].state.store.get(r1.json()["id"]).scenario_json)
+    assert set(stored["analysis"]["profile"]) == {"position", "elevation"}
+    # the old names are bounded by the profile limit too (TRACKVIB_MAX_PROFILE_POINTS)
+    lim = app_env["settings"].max_profile_points
+    sc["analysis"]["profile"] = {"x": list(range(lim + 1)), "z": [0.0] * (lim + 1)}
+    r = c.post("/api/v1/jobs", json={"scenario": sc}, headers=A)
+    assert r.status_code == 422 and "TRACKVIB_MAX_PROFILE_POINTS" in r.text
 
 
 def test_vehicle_dynamics_survey_from_uploaded_profiles(c, app_env):

@@ -37,10 +37,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import signal
 
-from solvers.config import (Ballast, Car, Contact, Rail, RailPad, RailProfileSamples, Scenario,
+from solvers.config import (Ballast, Car, Contact, Rail, RailPad, Scenario,
                             Sensor, Sleeper, Track, Train)
 from solvers.contact.hertz import hertz_constant_paper002
-from solvers.timeseries import TimeSeries
+from solvers.timeseries import RailProfile, TimeSeries
 
 FS = 4096.0           # sensor sample rate [Hz]
 SUB = 8               # integration steps per output sample (dt = 1/(8·4096) s = 30.5 µs)
@@ -315,7 +315,7 @@ def simulate_passage(scn: Scenario, hidden: Hidden, reported_speed: float, seed:
                         rms=hidden.roughness_rms)
     xp = np.arange(-15.0, 15.0 + 1e-9, 0.01)
     zp = np.interp(xp, xg, rs) + 1e-6 * rng.standard_normal(xp.size)
-    prof = RailProfileSamples(position=xp.tolist(), elevation=zp.tolist())
+    prof = RailProfile(position=xp, elevation=zp)
     return [rec], t_first, prof, {"true_speed": v, "t_first": t_first,
                                   "sleeper_displacement": disp[::SUB][i0:]}
 

@@ -138,10 +138,10 @@ def test_the_quarter_cars_loss_of_contact_warning_reaches_the_result():
     # benchmarks/solares_profile_amplitude.py: 1.37 mm at the 0.785 m wavelength of the 8.85 Hz mode gives the
     # published 75 m/s² but a 3.3 MN dynamic force on a 105 kN axle; the linear chain must say the wheel lifts off
     import math
-    from solvers.config import RailProfileSamples
+    from solvers.timeseries import RailProfile
     s = get_preset("solares-feve")
     x = np.arange(0.0, 60.0, 0.01)
-    prof = RailProfileSamples(position=x.tolist(), elevation=(1.37e-3 * np.sin(2 * math.pi * x / 0.785)).tolist())
+    prof = RailProfile(position=x, elevation=1.37e-3 * np.sin(2 * math.pi * x / 0.785))
     r = run_passage(s.model_copy(update=dict(rail_profile=prof)))
     assert any("contact force becomes negative" in w for w in r.warnings), r.warnings
     assert r.metrics["sleeper.max_peak [m/s^2]"] > 30.0

@@ -50,7 +50,7 @@ def test_profile_and_record_inputs_give_the_same_force():
     v = 75.0
     x = np.arange(0.0, 130.0, 0.05)
     z = 1e-3 * np.sin(2 * np.pi * x / 5.0) + 5e-4 * np.sin(2 * np.pi * x / 1.4)
-    a = _short().analysis.model_copy(update=dict(input="profile", profile=RailProfile(x=x, z=z)))
+    a = _short().analysis.model_copy(update=dict(input="profile", profile=RailProfile(position=x, elevation=z)))
     sp_ = _short().model_copy(update=dict(analysis=a))
     s1 = simulate_rig(sp_, a)
     fs = 2000.0
@@ -91,7 +91,7 @@ def test_half_length_shorter_than_the_absorber_is_refused():
 def test_profile_too_short_is_refused():
     x = np.arange(0.0, 20.0, 0.05)
     s = _short()
-    a = s.analysis.model_copy(update=dict(input="profile", profile=RailProfile(x=x, z=1e-3 * np.sin(x))))
+    a = s.analysis.model_copy(update=dict(input="profile", profile=RailProfile(position=x, elevation=1e-3 * np.sin(x))))
     with pytest.raises(ValueError, match=r"analysis.profile covers 20.0 m; 1.5 s at 75.0 m/s need 112.5 m"):
         run(s.model_copy(update=dict(analysis=a)))
 

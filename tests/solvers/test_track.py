@@ -207,10 +207,10 @@ def test_wheel_out_of_round_frequency():
 
 def test_measured_profile_equals_the_same_corrugation():
     # A sampled profile z = A·sin(2πx/λ) (any sampling, here 5 mm) gives the corrugation's forces.
-    from solvers.config import RailProfileSamples
+    from solvers.timeseries import RailProfile
     lam, A = 0.08, 2e-5
     x = np.arange(-60.0, 60.0, 0.005)
-    prof = RailProfileSamples(position=list(x), elevation=list(A * np.sin(2 * math.pi * x / lam)))
+    prof = RailProfile(position=x, elevation=A * np.sin(2 * math.pi * x / lam))
     opts = TimeDomainOptions(duration=0.1, dt=2e-5)
     a = simulate(smooth(speed=20.0, rail_profile=prof), opts).force[:, 0]
     b = simulate(smooth(speed=20.0, defects=Defects(corrugation=[Corrugation(wavelength=lam, amplitude=A, start=-60.0, end=60.0)])),

@@ -74,6 +74,9 @@ async def submit(request: Request, response: Response,
         uploads = await asyncio.to_thread(_uploads, store, settings.data_dir, user.id, out["refs"])
         out = await offload.run("body", prepare_job, body, limits, uploads)
     h = out["scenario_hash"]
+    if out.get("deprecations"):  # RFC 7234 warn-code 299: the body used names that will be refused later
+        response.headers["Warning"] = ", ".join(
+            '299 trackvib "' + m.replace("\\", "\\\\").replace('"', '\\"') + '"' for m in out["deprecations"])
     if out["use_cache"]:
         old = await asyncio.to_thread(store.cached, user.id, h)
         if old is not None:

@@ -26,7 +26,7 @@ from ...jobs.store import Store, new_id
 from ..deps import current_user, get_store
 from ..errors import RequestError
 from ..openapi import AUTH, NOT_FOUND, err
-from ..prepare import preview_upload, read_upload
+from ..prepare import preview_upload, read_upload, upgrade_stored_profile
 from ..schemas import MeasurementData, MeasurementList, MeasurementOut, MeasurementPreview
 
 router = APIRouter(prefix="/api/v1/measurements", tags=["measurements"], responses={**AUTH})
@@ -196,6 +196,14 @@ def get_measurement(mid: str = MeasurementId, user: User = Depends(current_user)
     return MeasurementOut.of(_own(store, mid, user))
 
 
+def _old_profile_spelling(path) -> bool:
+    """Whether a profile's series.json names its arrays x/z (written before the one profile
+    model): its head, before the first array, is small, so the first 64 KiB tell."""
+    with open(path, "rb") as fh:
+        head = fh.read(1 << 16)
+    return b'"x": [' in head and b'"position": [' not in head
+
+
 def _stream_file(head: bytes, path, tail: bytes):
     yield head
     with open(path, "rb") as fh:
@@ -209,14 +217,18 @@ def _stream_file(head: bytes, path, tail: bytes):
 
 @router.get("/{mid}/data", response_model=MeasurementData,
             responses={**NOT_FOUND, 410: err("the parsed series file is missing")})
-def measurement_data(request: Request, mid: str = MeasurementId, user: User = Depends(current_user),
-                     store: Store = Depends(get_store)):
+async def measurement_data(request: Request, mid: str = MeasurementId, user: User = Depends(current_user),
+                           store: Store = Depends(get_store)):
     """The parsed series in SI units (TimeSeries or RailProfile dicts), streamed from the
-    stored file (never parsed again in the API)."""
-    m = _own(store, mid, user)
+    stored file (never parsed again in the API). A rail profile stored before the one
+    profile model (keys ``x``/``z``) is rewritten once as ``position``/``elevation`` first,
+    in a request process (:func:`backend.api.prepare.upgrade_stored_profile`)."""
+    m = await asyncio.to_thread(_own, store, mid, user)
     p = request.app.state.settings.data_dir / m.path / "series.json"
     if not p.is_file():
         raise HTTPException(410, f"measurement {mid!r}: the parsed series file is missing")
+    if m.kind == "profile" and await asyncio.to_thread(_old_profile_spelling, p):
+        await request.app.state.offload.run("measurement", upgrade_stored_profile, str(p))
     head = (json.dumps({"id": m.id, "kind": m.kind})[:-1] + ', "series": ').encode()
     return StreamingResponse(_stream_file(head, p, b"}"), media_type="application/json")
 

@@ -31,7 +31,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy import signal
 
-from solvers.config import RailProfileSamples
+from solvers.timeseries import RailProfile
 from solvers.track import timedomain as td
 from solvers.track.config import Defects, HangingSleeper, SupportChange, TimeDomainOptions, WheelFlat
 from solvers.track.model import build_track
@@ -115,7 +115,7 @@ def true_scenario(site: Site, speed: float, consist: str, fs: float, duration: f
         pad=tr.pad.model_copy(update=dict(damping=tr.pad.damping * e.damping_factor))))
     opts = TimeDomainOptions(dt=dt, duration=duration, run_in=run_in, n_sleepers_recorded=1, f_max=2000.0,
                              margin_length=20.0, absorber_length=12.0, beam="timoshenko", integrator="explicit")
-    prof = RailProfileSamples.model_construct(position=site.x, elevation=site.z_contact)
+    prof = RailProfile.model_construct(position=site.x, elevation=site.z_contact)
     scn = nom.model_copy(update=dict(track=track, train=train, speed=speed, rail_profile=prof,
                                      contact=nom.contact.model_copy(update=dict(wheel_radius=R))))
     geo = td.geometry(scn, opts)
