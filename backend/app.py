@@ -189,6 +189,10 @@ def install_docs(app: FastAPI) -> None:
 
 def create_app(settings: Optional[Settings] = None, *, start_engine: bool = True) -> FastAPI:
     settings = settings or Settings()
+    # the analysis plug-ins join the Scenario contract here too, so /api/v1/schema (the
+    # browser's forms), /api/v1/metrics and the OpenAPI document show their kinds
+    from solvers.run import load_plugins
+    load_plugins(settings.analysis_modules, builtin=False)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):

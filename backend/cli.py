@@ -24,6 +24,7 @@ from backend.cli_core import (
     UserError,
     _progress_printer,
     format_validation_error,
+    load_plugins,
     load_scenario,
     write_outputs,
 )
@@ -146,6 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        load_plugins()
         return int(args.func(args) or 0)
     except UserError as exc:
         print(f"trackvib: error: {exc}", file=sys.stderr)

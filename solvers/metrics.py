@@ -242,6 +242,28 @@ CATALOGUE: dict[str, tuple[MetricSpec, ...]] = {
 }
 
 
+_PATTERN = re.compile(r"\S(?:.*\S)? \[[^\[\]]+\]\Z")
+
+
+def check_rows(kind: str, rows) -> None:
+    """Refuse a plug-in's metric list that is not ``(pattern "name [unit]", meaning)`` rows
+    (ValueError naming the row)."""
+    for i, r in enumerate(rows):
+        if len(r) != 2 or not all(isinstance(x, str) for x in r):
+            raise ValueError(f"metrics[{i}] of {kind!r}: give (pattern, meaning) strings, got {r!r}")
+        if not _PATTERN.match(r[0]):
+            raise ValueError(f"metrics[{i}] of {kind!r}: {r[0]!r} is not 'name [unit]' (SI unit in brackets, '-' if none)")
+        if not r[1].strip():
+            raise ValueError(f"metrics[{i}] of {kind!r}: {r[0]!r} needs a meaning")
+
+
+def register(kind: str, rows) -> None:
+    """Add the metric catalogue of a plug-in analysis ``kind`` (solvers.run.register_analysis)."""
+    rows = [tuple(r) for r in rows]
+    check_rows(kind, rows)
+    CATALOGUE[kind] = _c(*rows)
+
+
 def kinds() -> list[str]:
     return sorted(CATALOGUE)
 

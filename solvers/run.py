@@ -4,12 +4,18 @@ Analyses register themselves with :func:`register` (kind → runner). An analysi
 out (sweeps, calibration, diagnosis candidates) also registers ``split`` (scenario → list
 of independent sub-scenarios) and ``merge`` (scenario, sub-results → Result); the job
 engine runs the sub-scenarios in parallel, and :func:`run` runs them in sequence.
+
+Plug-ins add a kind with :func:`register_analysis` (config model + run function + metric
+list; docs/plugins.md). They are found by :func:`load_plugins`: the modules of the
+``trackvib.analyses`` entry-point group, and the modules the caller names (the service's
+``TRACKVIB_ANALYSIS_MODULES``).
 """
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Callable, Iterable, Optional
 
 from solvers.config import Scenario
 from solvers.results import Result
@@ -43,6 +49,60 @@ def register(kind: str, run, split=None, merge=None, estimate=None) -> None:
     _ANALYSES[kind] = AnalysisSpec(kind, run, split, merge)
     if estimate is not None:
         register_estimate(kind, estimate)
+
+
+def register_analysis(config, run, metrics: Iterable = (), split=None, merge=None, estimate=None) -> str:
+    """Add an analysis kind (a plug-in, docs/plugins.md); returns the kind.
+
+    Parameters
+    ----------
+    config : type[pydantic.BaseModel]
+        The analysis config, with ``kind: Literal['<name>'] = '<name>'``; it joins the
+        ``Scenario.analysis`` union (so the API, the CLI and the schema accept it).
+    run : callable
+        ``run(scenario, progress=None) -> Result``, pure, calling ``progress(fraction, message)``.
+    metrics : iterable of (pattern, meaning)
+        The metric keys the run writes, ``"name [unit]"`` (``trackvib metrics`` lists them).
+    split, merge, estimate
+        As for :func:`register`.
+    """
+    from solvers import config as cfg
+    from solvers import metrics as M
+    rows = [tuple(r) for r in metrics]
+    kind = cfg._kind_of(config)
+    M.check_rows(kind, rows)  # before anything is registered: a bad list leaves no half a plug-in
+    cfg.register_analysis_model(config)
+    M.register(kind, rows)
+    register(kind, run, split=split, merge=merge, estimate=estimate)
+    return kind
+
+
+#: Entry-point group of analysis plug-ins: ``name = "package.module"`` (imported; its import
+#: calls register_analysis) or ``"package.module:function"`` (imported, then called).
+ENTRY_POINT_GROUP = "trackvib.analyses"
+_PLUGINS_LOADED: set[str] = set()
+
+
+def load_plugins(modules: Iterable[str] = (), builtin: bool = True) -> list[str]:
+    """Import the built-in analyses (unless ``builtin`` is False: a process that only needs the
+    contract), the ``trackvib.analyses`` entry points (once per process) and ``modules``;
+    returns the analysis kinds registered. A plug-in that fails to import raises, naming it:
+    a service must not start without an analysis it was told to offer."""
+    if builtin:
+        _load()
+    if ENTRY_POINT_GROUP not in _PLUGINS_LOADED:
+        for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+            try:
+                obj = ep.load()
+            except Exception as exc:  # any error of a third-party import: name the entry point
+                raise ImportError(f"analysis plug-in {ep.name} = {ep.value!r} (entry point {ENTRY_POINT_GROUP}): "
+                                  f"{type(exc).__name__}: {exc}") from exc
+            if callable(obj) and ep.attr:
+                obj()
+        _PLUGINS_LOADED.add(ENTRY_POINT_GROUP)
+    for m in modules:
+        importlib.import_module(m)
+    return sorted(_ANALYSES)
 
 
 def register_estimate(kind: str, estimate: Callable) -> None:

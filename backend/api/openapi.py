@@ -134,8 +134,14 @@ def install(app: FastAPI, settings: Settings) -> None:
                           routes=app.routes)
         comps = doc.setdefault("components", {}).setdefault("schemas", {})
         body = JobCreate.model_json_schema(ref_template="#/components/schemas/{model}")
-        for k, v in body.pop("$defs", {}).items():
+        defs = body.pop("$defs", {})
+        for k, v in defs.items():
             comps.setdefault(k, v)
+        # the analysis union as built now, plug-ins included (solvers.config registry): the
+        # route models FastAPI made at import (GET /presets/{name}) hold the union of that time
+        for name in ("Scenario", "Scenario-Input", "Scenario-Output"):
+            if name in comps and "Scenario" in defs:
+                comps[name]["properties"]["analysis"] = defs["Scenario"]["properties"]["analysis"]
         comps.setdefault("JobCreate", body)
         comps.setdefault("ErrorOut", ERROR_SCHEMA)
         apply_list_limits(comps, settings.limits())

@@ -9,7 +9,6 @@ task that was superseded (re-dispatched, interrupted) writes nothing.
 """
 from __future__ import annotations
 
-import importlib
 import json
 import os
 import threading
@@ -115,9 +114,8 @@ def _part_progress(job_id: str):
 
 def run_part_task(part: Any, job_id: str, modules: list[str], checkpoint: Optional[str] = None):
     """One fan-out sub-run on a worker; a Result is also saved as a checkpoint."""
-    for m in modules:
-        importlib.import_module(m)
     from solvers import run as srun
+    srun.load_plugins(modules)  # entry points and TRACKVIB_ANALYSIS_MODULES
     from solvers.results import Result
     if checkpoint and (Path(checkpoint) / "manifest.json").is_file():
         return Result.load(checkpoint)
@@ -173,8 +171,8 @@ def clean_temp_files(res_dir: Path) -> int:
 
 def execute_job(job_id: str, key: str, cfg: dict, max_attempts: int = 3) -> str:
     """Run job ``job_id`` under engine key ``key``; returns the final state (or 'skipped')."""
-    for m in cfg.get("modules", []):
-        importlib.import_module(m)
+    from solvers import run as srun
+    srun.load_plugins(cfg.get("modules", []))  # before the scenario is read: a plug-in adds its kind
     store = Store(cfg["db_url"], create=False)
     job = store.claim(job_id, key, _worker_address(), os.getpid(), max_attempts)
     if job is None:
