@@ -66,7 +66,7 @@ class Settings(BaseSettings):
     poll_interval: float = Field(0.25, gt=0, description="Dispatcher/reconciler loop period [s]")
     require_keys: Optional[bool] = Field(None, description="Require API keys; None: only when binding outside loopback [-]")
     local_user: str = Field("local", description="User that key-less requests act as when keys are not required [-]")
-    analysis_modules: list[str] = Field(default_factory=list, description="Extra modules imported on the workers before a job runs (analysis plug-ins) [-]")
+    analysis_modules: list[str] = Field(default_factory=list, description="Analysis plug-in modules (docs/plugins.md), imported by the API, its request processes, the workers and the CLI [-]")
     frontend_dir: Optional[Path] = Field(None, description="Static frontend folder served at /; None: <repo>/frontend if it holds index.html [-]")
     validation_ttl: float = Field(24 * 3600.0, gt=0, description="Age after which POST /api/v1/validation recomputes the table [s]")
 

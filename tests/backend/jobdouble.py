@@ -3,13 +3,19 @@
 It replaces the runner of the ``receptance`` kind -- in the test processes and the test
 workers only (``TRACKVIB_ANALYSIS_MODULES=jobdouble``) -- by a controllable job: the
 scenario ``description`` holds JSON ``{"steps": n, "dt": s, "fail": msg, "ignore_cancel":
-bool, "die": bool (SIGKILL own worker), "spin": iterations of CPU work instead of sleeping, "n": array length}``. The Scenario contract has a closed set of analysis kinds, so a
-new kind cannot be submitted; the product's ``sweep`` split/merge stays real and fans out
+bool, "die": bool (SIGKILL own worker), "spin": iterations of CPU work instead of sleeping, "n": array length}``. It replaces a built-in kind rather than adding one (a plug-in
+could, docs/plugins.md) so that the product's ``sweep`` split/merge stays real and fans out
 over these parts. It calls ``progress`` every step like a solver (so cancel reaches it).
+
+The API process imports the analysis modules too (for the contract: schema, metrics,
+OpenAPI), so the double replaces the runner only in the processes that validate or run jobs,
+the children of a Dask nanny or of the request pool: a test process that starts an app keeps
+the real ``receptance`` for the tests that run it later.
 """
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import time
 
@@ -57,4 +63,5 @@ def sleepy(scenario, progress=None) -> Result:
     return r
 
 
-srun.register("receptance", run=sleepy)
+if multiprocessing.parent_process() is not None:
+    srun.register("receptance", run=sleepy)

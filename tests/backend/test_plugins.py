@@ -147,6 +147,7 @@ def service(tmp_path_factory):
     _forget_plugin()
 
 
+@pytest.mark.slow  # an app with a Dask worker: ~30 s
 def test_the_service_validates_runs_and_lists_the_plugin(service):
     c, H = service
     # the schema the browser's forms are built from offers the kind, with its units
