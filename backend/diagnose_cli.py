@@ -131,10 +131,10 @@ def _surveys(args, n_files: int) -> list:
             except (MeasurementError, ValueError) as exc:
                 raise UserError(f"--survey {f}: {exc}") from None
             import numpy as np
-            x = np.asarray(prof.x, float) - datum
+            x = np.asarray(prof.position, float) - datum
             if args.survey_direction == "decreasing":
                 x = -x
-            z = sign * np.asarray(prof.z, float)
+            z = sign * np.asarray(prof.elevation, float)
             order = np.argsort(x)
             cache[key] = {"position": [float(v) for v in x[order]], "elevation": [float(v) for v in z[order]]}
         out.append(cache[key])

@@ -280,8 +280,8 @@ def test_generated_case_is_a_campaign(tmp_path, monkeypatch):
         assert 2.0 < recs[0].data.size / recs[0].fs < 6.0
         assert p["survey"] is not None
         prof = read_profile((d / p["survey"]["file"]).read_bytes(), p["survey"]["file"])
-        assert np.allclose(np.diff(prof.x), 0.25)
-        assert prof.x[0] < p["survey"]["datum_m"] < prof.x[-1]
+        assert np.allclose(np.diff(prof.position), 0.25)
+        assert prof.position[0] < p["survey"]["datum_m"] < prof.position[-1]
     sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "benchmarks"))
     bench = importlib.import_module("bench_diagnosis_world2")
     args = bench.cli_args(d, tmp_path / "out", "current")
