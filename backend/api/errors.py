@@ -45,10 +45,8 @@ def error(loc: Sequence, msg: str, type_: str = "value_error", **ctx) -> dict:
 
 
 def _analysis_kinds() -> set:
-    import typing
-
-    from solvers.config import Analysis
-    return {t.model_fields["kind"].default for t in typing.get_args(typing.get_args(Analysis)[0])}
+    from solvers.config import analysis_kinds  # the registry: built-in kinds and plug-ins
+    return set(analysis_kinds())
 
 
 def clean_errors(errors: Iterable[dict], prefix: Sequence = (), limit: int = 20) -> list[dict]:
