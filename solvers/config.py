@@ -490,7 +490,11 @@ def with_changes(scenario: Scenario, changes: dict[str, object]) -> Scenario:
         node = data
         keys = path.split(".")
         for k in keys[:-1]:
-            node = node[int(k)] if isinstance(node, list) else node[k]
+            child = node[int(k)] if isinstance(node, list) else node[k]
+            if isinstance(child, np.ndarray):  # an array field (a rail profile's samples): a list to edit
+                child = child.tolist()
+                node[int(k) if isinstance(node, list) else k] = child
+            node = child
         last = keys[-1]
         if isinstance(node, list):
             node[int(last)] = value
@@ -505,7 +509,7 @@ def get_field(scenario: Scenario, path: str):
     node = scenario.model_dump(mode="python")
     for k in path.split("."):
         try:
-            node = node[int(k)] if isinstance(node, list) else node[k]
+            node = node[int(k)] if isinstance(node, (list, np.ndarray)) else node[k]
         except (KeyError, IndexError, ValueError):
             raise ValueError(f"{path}: no such scenario field") from None
     return node

@@ -202,3 +202,17 @@ def test_scenario_file_with_the_old_profile_names_loads_with_a_warning(tmp_path,
     p.write_text(json.dumps(ref.model_dump(mode="json")))
     assert load_scenario(str(p)).scenario_hash() == ref.scenario_hash()
     assert "deprecated" not in capsys.readouterr().err
+
+
+def test_changes_reach_a_sample_of_the_rail_profile():
+    """Dotted changes address one sample of a profile array (sweeps, fits, preset changes)."""
+    from solvers.config import get_field, with_changes
+    from solvers.presets import get_preset
+    s = get_preset("solares-feve")
+    z3 = float(s.rail_profile.elevation[3])
+    assert get_field(s, "rail_profile.elevation.3") == z3
+    s2 = with_changes(s, {"rail_profile.elevation.3": z3 + 1e-4})
+    assert s2.rail_profile.elevation[3] == z3 + 1e-4 and s2.rail_profile.elevation[4] == s.rail_profile.elevation[4]
+    assert s.rail_profile.elevation[3] == z3  # the original is untouched (frozen, read-only arrays)
+    with pytest.raises(ValueError, match="rail_profile.elevation.100000: no such scenario field"):
+        get_field(s, "rail_profile.elevation.100000")
