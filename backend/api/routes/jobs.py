@@ -52,7 +52,11 @@ def _uploads(store: Store, data_dir: FsPath, user_id: int, refs: list) -> dict:
 @router.post("", status_code=202, response_model=JobOut,
              openapi_extra={"requestBody": {"required": True, "content": {
                  "application/json": {"schema": {"$ref": "#/components/schemas/JobCreate"}}}}},
-             responses={200: {"model": JobOut, "description": "use_cache: an earlier identical job"},
+             responses={202: {"description": "queued", "headers": {"Warning": {
+                            "description": "299 trackvib \"...\" for each deprecated spelling the scenario used that "
+                                           "still loads (a rail profile's x/z: write position/elevation) [-]",
+                            "schema": {"type": "string"}}}},
+                        200: {"model": JobOut, "description": "use_cache: an earlier identical job"},
                         **NOT_FOUND,
                         422: err("invalid scenario (the detail names each field), a field a worker would refuse, "
                                  "or a cost estimate over TRACKVIB_MAX_JOB_MEMORY / TRACKVIB_MAX_JOB_SECONDS "
