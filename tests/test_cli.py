@@ -182,3 +182,37 @@ def test_laser_command_estimates_a_compliance(tmp_path, capsys):
     assert main(["laser", str(p), "--force-channel", "Fc", "--velocity-channel", "ldv", "--wheel-position", "0",
                  "--hammer", str(p), "--hammer-force-channel", "X", "--hammer-response-channel", "ldv"]) == 2
     assert "--hammer-force-channel: laser.csv has no channel 'X'" in capsys.readouterr().err
+
+
+def test_scenario_file_with_the_old_profile_names_loads_with_a_warning(tmp_path, capsys):
+    """A scenario JSON written when the rail profile's arrays were x/z still loads, to the same
+    scenario (same hash), and the command line says which names to write instead."""
+    from backend.cli_core import load_scenario
+    from solvers.presets import get_preset
+    ref = get_preset("solares-feve")
+    d = ref.model_dump(mode="json")
+    prof = d["rail_profile"]
+    d["rail_profile"] = {"x": prof["position"], "z": prof["elevation"]}
+    p = tmp_path / "old.json"
+    p.write_text(json.dumps(d))
+    sc = load_scenario(str(p))
+    assert sc.scenario_hash() == ref.scenario_hash()
+    err = capsys.readouterr().err
+    assert "warning" in err and "'x' and 'z' are deprecated" in err and "'position' and 'elevation'" in err
+    p.write_text(json.dumps(ref.model_dump(mode="json")))
+    assert load_scenario(str(p)).scenario_hash() == ref.scenario_hash()
+    assert "deprecated" not in capsys.readouterr().err
+
+
+def test_changes_reach_a_sample_of_the_rail_profile():
+    """Dotted changes address one sample of a profile array (sweeps, fits, preset changes)."""
+    from solvers.config import get_field, with_changes
+    from solvers.presets import get_preset
+    s = get_preset("solares-feve")
+    z3 = float(s.rail_profile.elevation[3])
+    assert get_field(s, "rail_profile.elevation.3") == z3
+    s2 = with_changes(s, {"rail_profile.elevation.3": z3 + 1e-4})
+    assert s2.rail_profile.elevation[3] == z3 + 1e-4 and s2.rail_profile.elevation[4] == s.rail_profile.elevation[4]
+    assert s.rail_profile.elevation[3] == z3  # the original is untouched (frozen, read-only arrays)
+    with pytest.raises(ValueError, match="rail_profile.elevation.100000: no such scenario field"):
+        get_field(s, "rail_profile.elevation.100000")
