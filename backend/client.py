@@ -13,6 +13,7 @@ import math
 import operator
 import re
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Optional
 
@@ -52,6 +53,22 @@ def parse_gate(text: str) -> tuple[str, str, float]:
     return m["metric"], m["op"], float(m["limit"])
 
 
+def metric_values(metrics: Any) -> dict[str, Optional[float]]:
+    """``{"name [unit]": value}`` of a job's or result's metrics: the typed list the service
+    answers with (``[{"name", "unit", "value", ...}]``) or the mapping older servers and stored
+    reports have (``{"name [unit]": value}``). ValueError naming the entry it cannot read."""
+    if metrics is None:
+        return {}
+    if isinstance(metrics, Mapping):
+        return dict(metrics.items())
+    out: dict[str, Optional[float]] = {}
+    for i, m in enumerate(metrics):
+        if not isinstance(m, Mapping) or not {"name", "unit", "value"} <= set(m):
+            raise ValueError(f"metrics[{i}]: expected an object with name, unit and value, got {str(m)[:200]!r}")
+        out[f"{m['name']} [{m['unit']}]"] = m["value"]
+    return out
+
+
 def _find_metric(metrics: dict, name: str) -> Optional[str]:
     if name in metrics:
         return name
@@ -59,11 +76,13 @@ def _find_metric(metrics: dict, name: str) -> Optional[str]:
     return hits[0] if len(hits) == 1 else None
 
 
-def evaluate_gates(metrics: dict, gates: list[str]) -> list[dict]:
+def evaluate_gates(metrics: Any, gates: list[str]) -> list[dict]:
     """One row per ``--fail-if`` gate: ``{gate, metric, value, op, limit, passed, message}``.
 
-    ``passed`` is False when the comparison holds (the gate trips), when the result lacks the
-    metric, or when its value is NaN/null."""
+    ``metrics`` is a job's ``metrics`` (the typed list, or the older mapping; see
+    :func:`metric_values`). ``passed`` is False when the comparison holds (the gate trips), when
+    the result lacks the metric, or when its value is NaN/null."""
+    metrics = metric_values(metrics)
     rows = []
     for g in gates:
         name, op, limit = parse_gate(g)
@@ -86,7 +105,7 @@ def evaluate_gates(metrics: dict, gates: list[str]) -> list[dict]:
     return rows
 
 
-def check_gates(metrics: dict, gates: list[str]) -> list[str]:
+def check_gates(metrics: Any, gates: list[str]) -> list[str]:
     """The reasons the result fails the ``--fail-if`` gates (empty list: all hold).
 
     A gate on a metric the result lacks, or whose value is NaN/null, fails."""

@@ -161,9 +161,15 @@ def render_html(result: Result, title: str | None = None) -> str:
         parts.append(f"<h2>{html.escape(fig.layout.title.text or group)}</h2>")
         parts.append(fig.to_html(full_html=False, include_plotlyjs=(i == 0),
                                  config={"displaylogo": False, "toImageButtonOptions": {"format": "svg"}}))
-    metrics = _table([{"metric": k, "value": v} for k, v in result.metrics.items()])
-    tables = "".join(f"<h3>{html.escape(k)}</h3>{_table(v)}" for k, v in result.tables.items())
-    prov = html.escape(json.dumps(result.provenance.model_dump(mode="json"), indent=1))
+    result.metrics.describe(result.kind)
+    metrics = _table([{"metric": m.name, "value": m.value, "unit": m.unit, "meaning": m.description}
+                      for m in result.metrics.root])
+    tables = "".join(f"<h3>{html.escape(t.name)}</h3>{_table(t.rows)}" for t in result.table_list())
+    p = result.provenance
+    prov = _table([{"model": p.model, "TrackVib version": p.package_version, "scenario hash": p.scenario_hash,
+                    "inputs hash": p.inputs_hash or "–", "created": p.created}])
+    if p.steps:
+        prov += _table([{"step": st.name, "parameters": json.dumps(st.parameters, default=str)} for st in p.steps])
     title = title or f"TrackVib — {result.scenario.get('name', result.kind)}"
     warn = "".join(f"<li>{html.escape(w)}</li>" for w in result.warnings)
     return f"""<!doctype html><html lang="en"><head><meta charset="utf-8">
@@ -176,4 +182,4 @@ Values in SI units; levels in dB state their reference.</p>
 {('<h2>Warnings</h2><ul>' + warn + '</ul>') if warn else ''}
 {''.join(parts)}
 <h2>Metrics</h2>{metrics}{tables}
-<h2>Provenance</h2><pre>{prov}</pre></body></html>"""
+<h2>Provenance</h2>{prov}</body></html>"""

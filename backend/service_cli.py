@@ -171,7 +171,7 @@ class _Reports:
 
 
 def cmd_submit(args) -> int:
-    from backend.client import ServiceError, TrackVibClient, evaluate_gates, parse_gate
+    from backend.client import ServiceError, TrackVibClient, evaluate_gates, metric_values, parse_gate
     if args.scenario and args.preset:
         return _usage(f"give a scenario file or --preset, not both (got {args.scenario!r} and --preset {args.preset!r})")
     if not args.scenario and not args.preset:
@@ -240,7 +240,7 @@ def cmd_submit(args) -> int:
         if job.get("error"):
             print(job["error"], file=sys.stderr)
         return reports.write(1, job, error=job.get("error") or job["message"])
-    for k, v in job["metrics"].items():
+    for k, v in metric_values(job["metrics"]).items():
         print(f"  {k:<48} {v}")
     rows = evaluate_gates(job["metrics"], args.fail_if)
     failures = [r["message"] for r in rows if not r["passed"]]

@@ -7,14 +7,16 @@ twice never leaves a half-written result.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
+from collections.abc import Iterator, Mapping, MutableMapping
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, ClassVar, Optional
+from typing import Any, ClassVar, Optional, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, RootModel, computed_field, model_validator
 
 import solvers
 from solvers.timeseries import ProcessingStep  # the one definition; re-exported here for the analyses
@@ -41,14 +43,196 @@ class Provenance(BaseModel):
     steps: list[ProcessingStep] = Field(default_factory=list, description="Processing steps with their parameters [-]")
 
 
+def split_key(key: str) -> tuple[str, str]:
+    """``'sleeper.max_peak [m/s^2]'`` → ``('sleeper.max_peak', 'm/s^2')``; ValueError naming the
+    key when it does not end with its unit in brackets."""
+    i = key.rfind(" [")
+    if i <= 0 or not key.endswith("]") or i + 3 > len(key):
+        raise ValueError(f"metric key {key!r}: must be 'name [unit]', e.g. 'sleeper.max_peak [m/s^2]' ('[-]' when dimensionless)")
+    return key[:i], key[i + 2:-1]
+
+
+class Metric(BaseModel):
+    """One scalar result: a stable name, its unit, its value and what it means.
+
+    ``key`` (``'name [unit]'``) is the identifier the gates (``trackvib submit --fail-if``),
+    ``GET /api/v1/metrics`` and the metrics CSV use; ``solvers/metrics.py`` lists every name.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    name: str = Field(..., min_length=1, description="Stable metric name without its unit, e.g. 'sleeper.max_peak' (GET /api/v1/metrics lists them) [-]")
+    unit: str = Field(..., min_length=1, description="Unit of the value: SI unless the name says otherwise ('-' when dimensionless; dB values state their reference in the description) [-]")
+    value: Optional[float] = Field(..., description="The value [unit]; null in JSON when not finite (NaN, infinity) [-]")
+    description: str = Field("", description="What the value is (from the catalogue solvers/metrics.py) [-]")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _drop_key(cls, data: Any) -> Any:
+        # ``key`` is derived (serialised for the clients' convenience); accept it back only when it agrees
+        if isinstance(data, Mapping) and "key" in data:
+            data = dict(data)
+            key = data.pop("key")
+            if key != f"{data.get('name')} [{data.get('unit')}]":
+                raise ValueError(f"metric key {key!r}: disagrees with name {data.get('name')!r} and unit {data.get('unit')!r}")
+        return data
+
+    @computed_field(description="'name [unit]', the identifier gates and GET /api/v1/metrics use [-]")
+    @property
+    def key(self) -> str:
+        return f"{self.name} [{self.unit}]"
+
+    @classmethod
+    def of(cls, key: str, value: Any, description: str = "") -> "Metric":
+        name, unit = split_key(key)
+        try:
+            v = None if value is None else float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"metric {key!r}: value {value!r} is not a number") from None
+        return cls(name=name, unit=unit, value=v, description=description)
+
+
+class Metrics(RootModel[list[Metric]], MutableMapping):
+    """The scalar results of a run: a list of :class:`Metric` in JSON (and OpenAPI); in Python
+    also a mapping ``'name [unit]'`` → value, so ``result.metrics['k1 [N/m]'] = 2e8`` and
+    ``result.metrics['k1 [N/m]']`` work as they did when the metrics were a dict.
+
+    Reads the form manifests written before the typed metrics, ``{"name [unit]": value}``, and
+    converts it (no stored result is lost).
+    """
+
+    root: list[Metric] = Field(default_factory=list)
+    _index: dict[str, int] = PrivateAttr(default_factory=dict)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_mapping(cls, data: Any) -> Any:
+        if isinstance(data, Metrics):
+            return data.root
+        if isinstance(data, Mapping):  # the old manifest form {"name [unit]": value}
+            return [Metric.of(str(k), v) for k, v in data.items()]
+        return data
+
+    @model_validator(mode="after")
+    def _unique(self) -> "Metrics":
+        seen: set[str] = set()
+        for m in self.root:
+            if m.key in seen:
+                raise ValueError(f"metric {m.key!r}: given twice")
+            seen.add(m.key)
+        return self
+
+    def _find(self, key: str) -> Optional[int]:
+        i = self._index.get(key)
+        if i is not None and i < len(self.root) and self.root[i].key == key:
+            return i
+        if i is not None or len(self._index) != len(self.root):  # stale: rebuild
+            self._index = {m.key: j for j, m in enumerate(self.root)}
+            return self._index.get(key)
+        return None
+
+    def metric(self, key: str) -> Metric:
+        """The :class:`Metric` of ``key``; KeyError naming the available keys."""
+        i = self._find(key)
+        if i is None:
+            raise KeyError(f"metric {key!r}: not in the result; available: {', '.join(self.keys())}")
+        return self.root[i]
+
+    def __getitem__(self, key: str) -> Optional[float]:
+        i = self._find(key)
+        if i is None:
+            raise KeyError(key)
+        return self.root[i].value
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        i = self._find(key)
+        if i is None:
+            self.root.append(Metric.of(key, value))
+            self._index[key] = len(self.root) - 1
+        else:
+            self.root[i] = Metric.of(key, value, self.root[i].description)
+
+    def __delitem__(self, key: str) -> None:
+        i = self._find(key)
+        if i is None:
+            raise KeyError(key)
+        del self.root[i]
+        self._index = {}
+
+    def __iter__(self) -> Iterator[str]:  # keys, as a dict's
+        return iter([m.key for m in self.root])
+
+    def __len__(self) -> int:
+        return len(self.root)
+
+    def __contains__(self, key: object) -> bool:
+        return isinstance(key, str) and self._find(key) is not None
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Mapping):
+            return dict(self.items()) == dict(other.items())
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"Metrics({dict(self.items())!r})"
+
+    def describe(self, kind: str) -> None:
+        """Fill empty descriptions from the catalogue of ``kind`` (solvers/metrics.py)."""
+        from solvers import metrics as catalogue  # solvers.metrics imports nothing of solvers
+        if kind not in catalogue.CATALOGUE:
+            return
+        for j, m in enumerate(self.root):
+            if not m.description:
+                spec = catalogue.lookup(kind, m.key)
+                if spec is not None:
+                    self.root[j] = m.model_copy(update={"description": spec.meaning})
+
+
+#: A table cell: a number, a label, a flag, or empty.
+Cell = Optional[Union[bool, int, float, str]]
+
+
+class Column(BaseModel):
+    """One column of a :class:`Table`, named as its rows' keys are (``'name [unit]'`` or a bare label)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    key: str = Field(..., description="The rows' key of this column, e.g. 'peak force [N]' [-]")
+    name: str = Field(..., description="The key without its unit [-]")
+    unit: str = Field("", description="The unit in the key's brackets; empty for labels and counts without one [-]")
+
+
+class Table(BaseModel):
+    """A table of a result, e.g. the calibration criteria or the hits of a hammer test."""
+
+    model_config = ConfigDict(extra="forbid")
+    name: str = Field(..., description="Table name, e.g. 'hits' [-]")
+    columns: list[Column] = Field(default_factory=list, description="The columns, in the order they first appear in the rows [-]")
+    rows: list[dict[str, Union[Cell, list[Cell]]]] = Field(default_factory=list, description="Rows, each a mapping column key → cell (numbers in the column's unit; null when not finite) [-]")
+
+    @classmethod
+    def of(cls, name: str, rows: list[dict]) -> "Table":
+        keys: dict[str, None] = {}
+        for r in rows:
+            keys.update(dict.fromkeys(r))
+        cols = []
+        for k in keys:
+            try:
+                n, u = split_key(k)
+            except ValueError:
+                n, u = k, ""
+            cols.append(Column(key=k, name=n, unit=u))
+        return cls(name=name, columns=cols, rows=rows)
+
+
 class Result(BaseModel):
     """What every analysis returns."""
 
-    model_config = ConfigDict(arbitrary_types_allowed=True)
+    model_config = ConfigDict(arbitrary_types_allowed=True, validate_assignment=True)
     kind: str = Field(..., description="Analysis kind [-]")
     scenario: dict = Field(default_factory=dict, description="The scenario as run (JSON) [-]")
-    metrics: dict[str, float] = Field(default_factory=dict, description="Scalar results; each key ends with its unit, e.g. 'sleeper.max_peak [m/s^2]' [-]")
-    tables: dict[str, list[dict]] = Field(default_factory=dict, description="Tables (rows of dicts), e.g. the calibration criteria [-]")
+    metrics: Metrics = Field(default_factory=Metrics, description="Scalar results, each with its name, unit and value; keyed in Python by 'name [unit]', e.g. 'sleeper.max_peak [m/s^2]' (manifests that stored {'name [unit]': value} are read and converted) [-]")
+    tables: dict[str, list[dict[str, Any]]] = Field(default_factory=dict, description="Tables by name, each a list of rows (column key → cell), e.g. the calibration criteria; typed by table_list() [-]")
     series: list[SeriesMeta] = Field(default_factory=list, description="Descriptions of the arrays [-]")
     info: dict[str, Any] = Field(default_factory=dict, description="Other JSON-able results (findings, evidence) [-]")
     warnings: list[str] = Field(default_factory=list, description="Warnings raised during the run [-]")
@@ -63,7 +247,12 @@ class Result(BaseModel):
         self.series.append(SeriesMeta(name=name, quantity=quantity, unit=unit, axis=axis,
                                       label=label or name, group=group))
 
+    def table_list(self) -> list[Table]:
+        """The tables as :class:`Table` (name, columns with units, rows)."""
+        return [Table.of(k, v) for k, v in self.tables.items()]
+
     def manifest(self) -> dict:
+        self.metrics.describe(self.kind)
         return self.model_dump(mode="json")
 
     def save(self, directory: str | os.PathLike) -> Path:

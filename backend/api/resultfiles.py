@@ -8,7 +8,7 @@ from pathlib import Path as FsPath
 import numpy as np
 from fastapi import HTTPException
 
-from solvers.results import SeriesMeta
+from solvers.results import Result, SeriesMeta
 from solvers.signals.display import decimate_minmax  # noqa: F401 (re-exported)
 
 
@@ -26,6 +26,11 @@ class ResultFiles:
             raise HTTPException(410, f"job {d.name}: result files are missing") from None
         self.names = list(self.npz.files)
         self.meta = {m["name"]: SeriesMeta(**m) for m in self.manifest.get("series", [])}
+
+    @property
+    def result(self) -> Result:
+        """The manifest as a :class:`Result` (without arrays): older manifests' forms are converted."""
+        return Result.model_validate(self.manifest)
 
     def array(self, name: str) -> np.ndarray:
         return self.npz[name]

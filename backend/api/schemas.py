@@ -7,6 +7,7 @@ from typing import Annotated, Any, Literal, Optional
 from pydantic import BaseModel, Field, model_validator
 
 from solvers.config import Scenario
+from solvers.results import Metric, Metrics, Provenance, Result, SeriesMeta, Table
 
 from ..jobs.models import Job, Measurement
 from ..jobs.store import as_dt
@@ -23,6 +24,15 @@ def clean(x: Any) -> Any:
     if isinstance(x, (list, tuple)):
         return [clean(v) for v in x]
     return x
+
+
+def metric_list(metrics: Any, kind: str) -> list[Metric]:
+    """Typed metrics for a response: from a :class:`Metrics` or the stored mapping
+    ``{"name [unit]": value}`` (the job row, old manifests), described from the catalogue of
+    ``kind``, with null for a value that is not finite."""
+    m = Metrics.model_validate(metrics or {})
+    m.describe(kind)
+    return [x if x.value is None or math.isfinite(x.value) else x.model_copy(update={"value": None}) for x in m.root]
 
 
 class Health(BaseModel):
@@ -46,7 +56,7 @@ class PresetInfo(BaseModel):
 
 class MetricInfo(BaseModel):
     kind: str = Field(..., description="Analysis kind [-]")
-    metric: str = Field(..., description="Metric key as in JobOut.metrics, 'name [unit]'; braces mark a name the scenario gives [-]")
+    metric: str = Field(..., description="Metric key as in Metric.key of JobOut.metrics, 'name [unit]'; braces mark a name the scenario gives [-]")
     pattern: str = Field(..., description="The catalogue's pattern of the key [-]")
     unit: str = Field(..., description="SI unit of the value [-]")
     meaning: str = Field(..., description="What the value is [-]")
@@ -85,7 +95,7 @@ class JobOut(BaseModel):
     attempts: int = Field(..., description="Starts on a worker that count against the attempt limit (a start a service restart interrupted is given back) [-]")
     cancel_requested: bool = Field(..., description="A cancel was asked for [-]")
     error: str = Field("", description="Error and traceback when failed [-]")
-    metrics: dict[str, Optional[float]] = Field(default_factory=dict, description="Scalar results (key ends with its unit) [-]")
+    metrics: list[Metric] = Field(default_factory=list, description="Scalar results, each with name, unit, value and key 'name [unit]' [-]")
     cached: bool = Field(False, description="True when this answer is an earlier job returned for use_cache [-]")
 
     @classmethod
@@ -93,33 +103,37 @@ class JobOut(BaseModel):
         return cls(id=j.id, name=j.name, kind=j.kind, state=j.state, progress=j.progress, message=j.message,
                    scenario_hash=j.scenario_hash, created_at=as_dt(j.created_at), started_at=as_dt(j.started_at),
                    finished_at=as_dt(j.finished_at), attempts=j.attempts, cancel_requested=j.cancel_requested,
-                   error=j.error or "", metrics=clean(j.metrics or {}), cached=cached)
+                   error=j.error or "", metrics=metric_list(j.metrics, j.kind), cached=cached)
 
 
 class JobList(BaseModel):
     jobs: list[JobOut] = Field(..., description="Jobs, newest first [-]")
 
 
-class SeriesInfo(BaseModel):
-    name: str
-    quantity: str
-    unit: str
-    axis: Optional[str] = None
-    label: str = ""
-    group: str = ""
+class SeriesInfo(SeriesMeta):
+    """A result array's description (solvers.results.SeriesMeta) and its length."""
+
     length: int = Field(0, description="Number of values [-]")
 
 
 class ResultOut(BaseModel):
     job_id: str = Field(..., description="Job id [-]")
     kind: str = Field(..., description="Analysis kind [-]")
-    metrics: dict[str, Optional[float]] = Field(default_factory=dict, description="Scalar results [-]")
-    tables: dict[str, list[dict]] = Field(default_factory=dict, description="Tables [-]")
+    metrics: list[Metric] = Field(default_factory=list, description="Scalar results, each with name, unit, value and key 'name [unit]' [-]")
+    tables: list[Table] = Field(default_factory=list, description="Tables, each with its columns (key, name, unit) and rows [-]")
     series: list[SeriesInfo] = Field(default_factory=list, description="Arrays available at /series/{name} [-]")
-    info: dict[str, Any] = Field(default_factory=dict, description="Other results [-]")
+    info: dict[str, Any] = Field(default_factory=dict, description="Other results: the analysis' findings and evidence (free-form JSON, per analysis kind) [-]")
     warnings: list[str] = Field(default_factory=list, description="Warnings of the run [-]")
-    provenance: dict[str, Any] = Field(default_factory=dict, description="Model, version, scenario hash, steps [-]")
+    provenance: Provenance = Field(..., description="Model, version, scenario and inputs hashes, processing steps [-]")
     scenario: dict[str, Any] = Field(default_factory=dict, description="The scenario as run [-]")
+
+    @classmethod
+    def of(cls, job_id: str, r: Result, series: list[SeriesInfo]) -> "ResultOut":
+        """The response for a stored result (read through :class:`Result`, so older manifests convert)."""
+        return cls(job_id=job_id, kind=r.kind, metrics=metric_list(r.metrics, r.kind),
+                   tables=[Table.of(t.name, clean(t.rows)) for t in r.table_list()], series=series,
+                   info=clean(r.info), warnings=r.warnings,
+                   provenance=Provenance.model_validate(clean(r.provenance.model_dump(mode="json"))), scenario=clean(r.scenario))
 
 
 class SeriesOut(BaseModel):

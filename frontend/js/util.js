@@ -19,6 +19,23 @@ export function el(tag, attrs = {}, ...children) {
   return node;
 }
 
+/**
+ * A job's or result's metrics, the typed list the service sends
+ * ([{key: "name [unit]", name, unit, value, description}], solvers.results.Metric), by key.
+ */
+export function metricsByKey(metrics) {
+  const out = {};
+  for (const m of metrics || []) out[m.key] = m;
+  return out;
+}
+
+/** The metrics' values by key "name [unit]" (null when the value is not finite). */
+export function metricValues(metrics) {
+  const out = {};
+  for (const m of metrics || []) out[m.key] = m.value;
+  return out;
+}
+
 export function clear(node) { while (node.firstChild) node.removeChild(node.firstChild); return node; }
 
 const SUP = { "2": "²", "3": "³", "4": "⁴", "-1": "⁻¹", "-2": "⁻²", "(2/3)": "^(2/3)" };

@@ -11,7 +11,7 @@ import numpy as np
 from fastapi import APIRouter, Depends, HTTPException, Path, Query, Request, Response
 from fastapi.responses import StreamingResponse
 
-from solvers.results import Result, SeriesMeta
+from solvers.results import Result
 
 from ...jobs.models import TERMINAL, Job, User
 from ...jobs.store import QueueFull, Store
@@ -165,16 +165,12 @@ def result(request: Request, job_id: str = JobId, user: User = Depends(current_u
            store: Store = Depends(get_store)) -> ResultOut:
     f = ResultFiles(_result_dir(store, request, job_id, user))
     try:
-        m = f.manifest
-        series = []
-        for s in m.get("series", []):
-            n = int(np.prod(f.shape(s["name"]))) if s["name"] in f.names else 0
-            series.append(SeriesInfo(**SeriesMeta(**s).model_dump(), length=n))
+        r = f.result
+        series = [SeriesInfo(**s.model_dump(), length=int(np.prod(f.shape(s.name))) if s.name in f.names else 0)
+                  for s in r.series]
     finally:
         f.close()
-    return ResultOut(job_id=job_id, kind=m["kind"], metrics=clean(m.get("metrics", {})), tables=clean(m.get("tables", {})),
-                     series=series, info=clean(m.get("info", {})), warnings=m.get("warnings", []),
-                     provenance=clean(m.get("provenance", {})), scenario=m.get("scenario", {}))
+    return ResultOut.of(job_id, r, series)
 
 
 @router.get("/{job_id}/series/{name}", response_model=SeriesOut, responses=RESULT_ERRORS)
@@ -274,7 +270,7 @@ def _json_numbers(a: np.ndarray) -> Iterator[str]:
 
 def _stream_json(f: ResultFiles) -> Iterator[bytes]:
     try:
-        head = clean(f.manifest)
+        head = clean(f.result.manifest())  # the typed form, also for a manifest older code wrote
         text = json.dumps(head)
         yield (text[:-1] + (', "arrays": {' if head else '"arrays": {')).encode()
         for k, name in enumerate(f.names):
@@ -377,7 +373,7 @@ def _check_download(d: FsPath, series: Optional[str]) -> tuple[list[str], Option
     f = ResultFiles(d)
     try:
         if not series:
-            return [], None, f.manifest.get("metrics", {})
+            return [], None, f.result.metrics
         names = list(dict.fromkeys(s.strip() for s in series.split(",") if s.strip()))  # repeats once
         if len(names) > MAX_DOWNLOAD_SERIES:
             raise HTTPException(422, f"series: {len(names)} names; at most {MAX_DOWNLOAD_SERIES} per download")

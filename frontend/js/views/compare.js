@@ -1,14 +1,13 @@
 // Compare two or more runs side by side: what differs in their scenarios, their metrics,
 // and one row of panels per plot group with synchronised axes.
 import * as api from "../api.js";
-import { el, clear, fmt, prettyUnit } from "../util.js";
+import { el, clear, fmt, prettyUnit, metricsByKey } from "../util.js";
 import { plotComparison } from "../plots/comparison.js";
 import { plotOverlay } from "../plots/overlay.js";
 import { legendWithStats } from "../plots/accelerogram.js";
 import { WEIGHTINGS, weightingFor } from "../weightings.js";
 import { nominalBand } from "../plots/third_octave.js";
 import { plotGroups, fetchGroup, GROUP_TITLES, isTimeGroup } from "./resultdata.js";
-import { splitMetric } from "./result.js";
 
 /** Flatten JSON to {"track.ballast.stiffness": 7e7, ...}. */
 export function flatten(x, prefix = "", out = {}) {
@@ -265,7 +264,9 @@ export async function compareView(main, { query }) {
     out.append(diffs, metricsBox);
     const figBox = el("div", { id: "compare-figures" });
     out.append(figBox);
-    const mkeys = [...new Set(runs.flatMap((r) => Object.keys(r.manifest.metrics || {})))];
+    const byKey = runs.map((r) => metricsByKey(r.manifest.metrics));  // typed metrics of each run, by "name [unit]"
+    const mkeys = [...new Set(byKey.flatMap((m) => Object.keys(m)))];
+    const meta = Object.assign({}, ...byKey.slice().reverse());  // name and unit of each key
 
     const render = async () => {
       delete out.dataset.done;
@@ -298,10 +299,9 @@ export async function compareView(main, { query }) {
           }
         }
         for (const k of mkeys) {
-          const v0 = base.manifest.metrics?.[k], v = r.manifest.metrics?.[k];
+          const v0 = byKey[b][k]?.value, v = byKey[i][k]?.value;
           if (typeof v0 !== "number" || typeof v !== "number" || v0 === v || fmt(v0, 3) === fmt(v, 3)) continue;
-          const mt = splitMetric(k);
-          items.push(el("li", { dataset: { run: r.id, metric: k, kind: "metric" } }, changeInWords(mt.name, v0, v, mt.unit)));
+          items.push(el("li", { dataset: { run: r.id, metric: k, kind: "metric" } }, changeInWords(meta[k].name, v0, v, meta[k].unit)));
         }
         ul.append(el("li", { dataset: { run: r.id } }, el("strong", {}, r.label), items.length ? el("ul", {}, items) : " — no difference in its records or metrics"));
       });
@@ -314,10 +314,10 @@ export async function compareView(main, { query }) {
           el("table", { class: "data", id: "compare-metrics" },
             el("thead", {}, el("tr", {}, el("th", { scope: "col" }, "Metric"), el("th", { scope: "col" }, "Unit"), runs.map((r, i) => el("th", { scope: "col" }, r.label, i === b ? " (baseline)" : " (vs baseline)")))),
             el("tbody", {}, mkeys.map((k) => {
-              const m = splitMetric(k);
-              const v0 = base.manifest.metrics?.[k];
-              return el("tr", {}, el("td", {}, m.name), el("td", {}, prettyUnit(m.unit) || "–"), runs.map((r, i) => {
-                const v = r.manifest.metrics?.[k];
+              const m = meta[k];
+              const v0 = byKey[b][k]?.value;
+              return el("tr", {}, el("td", { title: m.description || undefined }, m.name), el("td", {}, prettyUnit(m.unit) || "–"), runs.map((r, i) => {
+                const v = byKey[i][k]?.value;
                 const rel = i !== b && typeof v === "number" && typeof v0 === "number" ? pctChange(v0, v) : "";
                 return el("td", { class: "num" }, fmt(v), rel ? ` (${rel})` : "");
               }));

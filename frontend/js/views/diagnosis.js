@@ -3,7 +3,7 @@
 // on the calibration and the validation passage), what is still unexplained, and the
 // extended scenario to download. Everything comes from the result manifest's `info`
 // (solvers/diagnosis/api.py) and `metrics`; nothing is computed here but formatting.
-import { el, fmt, saveFile } from "../util.js";
+import { el, fmt, saveFile, metricValues } from "../util.js";
 
 /** The catalogue of issue 6 in words: [title, what the data show]. */
 export const CAUSE_WORDS = {
@@ -94,9 +94,9 @@ const mval = (metrics, k) => { const v = metrics[k]; return Number.isFinite(v) ?
 
 /** Rows of the RMSD table: one per passage of the result, nominal → extended, change. */
 export function rmsdRows(manifest) {
-  const metrics = manifest.metrics || {};
+  const metrics = metricValues(manifest.metrics);
   const info = manifest.info || {};
-  const n = new Set(Object.keys(metrics).map((k) => (k.match(/^passage(\d+)\.baseline\.rmsd \[/) || [])[1]).filter(Boolean)).size;
+  const n = new Set((manifest.metrics || []).map((m) => (m.name.match(/^passage(\d+)\.baseline\.rmsd$/) || [])[1]).filter(Boolean)).size;
   const split = String(info.split || "");
   const rows = [];
   for (let i = 0; i < n; i++) {

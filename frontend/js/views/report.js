@@ -30,8 +30,8 @@ export async function buildReport(job, manifest, figures, { headline = null } = 
     head = c.outerHTML;
   }
   const prov = manifest.provenance || {};
-  const metrics = Object.entries(manifest.metrics || {}).map(([k, v]) => ({ metric: k, value: v }));
-  const tables = Object.entries(manifest.tables || {}).map(([k, rows]) => `<h3>${esc(k)}</h3>${table(rows)}`).join("");
+  const metrics = (manifest.metrics || []).map((m) => ({ metric: m.name, value: m.value, unit: m.unit, meaning: m.description }));
+  const tables = (manifest.tables || []).map((t) => `<h3>${esc(t.name)}</h3>${table(t.rows)}`).join("");
   return `<!doctype html><html lang="en"><head><meta charset="utf-8"><title>TrackVib report: ${esc(job.name || job.id)}</title>
 <style>body{font-family:system-ui,sans-serif;max-width:1000px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;margin:.5em 0 1.5em}td,th{border:1px solid #bbb;padding:.25em .6em;text-align:left;font-variant-numeric:tabular-nums}

@@ -13,12 +13,6 @@ import { measuredVsPredictedCard, derivedSpectra } from "./measured.js";
 const DISPLAY_POINTS = 4000;
 const FULL_POINTS = 200_000; // the service's largest max_points
 
-/** "sleeper.rms [m/s^2]" → {name: "sleeper.rms", unit: "m/s^2"}. */
-export function splitMetric(key) {
-  const m = key.match(/^(.*?)\s*\[([^\]]*)\]\s*$/);
-  return m ? { name: m[1], unit: m[2] } : { name: key, unit: "" };
-}
-
 export function tableOf(rows, { caption } = {}) {
   const cols = [...new Set(rows.flatMap((r) => Object.keys(r)))];
   return el("table", { class: "data" },
@@ -62,7 +56,7 @@ export async function renderResult(box, job, manifest) {
   box.append(el("div", { class: "toolbar downloads", role: "group", "aria-label": "Downloads" },
     el("span", { class: "tb-label" }, "Download:"),
     el("button", { type: "button", class: "secondary", id: "download-json", onclick: () => serverDownload({ format: "json" }, () => saveFile(`trackvib-${job.id}-result.json`, JSON.stringify(manifest, null, 2), "application/json")) }, "Result JSON (all arrays)"),
-    el("button", { type: "button", class: "secondary", onclick: () => serverDownload({ format: "csv" }, () => saveFile(`trackvib-${job.id}-metrics.csv`, "metric,value,unit\n" + Object.entries(manifest.metrics || {}).map(([k, v]) => { const m = splitMetric(k); return `"${m.name}",${v ?? ""},"${m.unit}"`; }).join("\n") + "\n", "text/csv")) }, "Metrics CSV"),
+    el("button", { type: "button", class: "secondary", onclick: () => serverDownload({ format: "csv" }, () => saveFile(`trackvib-${job.id}-metrics.csv`, "metric,value,unit\n" + (manifest.metrics || []).map((m) => `"${m.name}",${m.value ?? ""},"${m.unit}"`).join("\n") + "\n", "text/csv")) }, "Metrics CSV"),
     el("button", { type: "button", class: "secondary", onclick: () => saveFile(`trackvib-${job.id}-scenario.json`, JSON.stringify(manifest.scenario || {}, null, 2), "application/json") }, "Scenario JSON"),
     reportBtn,
     el("a", { href: `#/compare?ids=${encodeURIComponent(job.id)}`, class: "button-link" }, "Compare with other runs…")));
@@ -89,7 +83,7 @@ export async function renderResult(box, job, manifest) {
   }
   const warn = manifest.warnings || [];
   if (warn.length) box.append(el("div", { class: "warning", role: "note" }, el("strong", {}, "Warnings of the run"), el("ul", {}, warn.map((w) => el("li", {}, w)))));
-  const metrics = Object.entries(manifest.metrics || {});
+  const metrics = manifest.metrics || [];  // typed: {key, name, unit, value, description}
   // figures first (what a user comes for), then the numbers; a long metrics list starts folded
   const figBox = el("div", { class: "figures" });
   const numbers = el("details", { class: "card", id: "numbers", open: metrics.length <= 12 ? true : undefined },
@@ -97,11 +91,11 @@ export async function renderResult(box, job, manifest) {
   if (metrics.length) {
     numbers.append(el("table", { class: "data metrics", id: "metrics" },
       el("thead", {}, el("tr", {}, el("th", { scope: "col" }, "Metric"), el("th", { scope: "col" }, "Value"), el("th", { scope: "col" }, "Unit"))),
-      el("tbody", {}, metrics.map(([k, v]) => { const m = splitMetric(k); return el("tr", {}, el("td", {}, m.name), el("td", { class: "num" }, fmt(v)), el("td", {}, prettyUnit(m.unit) || "–")); }))));
+      el("tbody", {}, metrics.map((m) => el("tr", { dataset: { metric: m.key } }, el("td", { title: m.description || undefined }, m.name), el("td", { class: "num" }, fmt(m.value)), el("td", {}, prettyUnit(m.unit) || "–"))))));
   }
   numbers.append(el("p", { class: "provenance" }, el("strong", {}, "Provenance: "), provLine, prov.created ? ` · created ${prov.created}` : ""));
   if ((prov.steps || []).length) numbers.append(tableOf(prov.steps.map((s) => ({ step: s.name, parameters: s.parameters })), { caption: "Processing steps" }));
-  for (const [name, rows] of Object.entries(manifest.tables || {})) if (rows.length) numbers.append(tableOf(rows, { caption: name }));
+  for (const t of manifest.tables || []) if (t.rows.length) numbers.append(tableOf(t.rows, { caption: t.name }));
   box.append(figBox, numbers);
 
   // ---------------------------------------------------------------- overlay of uploads

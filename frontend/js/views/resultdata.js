@@ -2,7 +2,7 @@
 // The manifest lists every array with its quantity, unit, abscissa (`axis`) and plot
 // `group`; arrays that only serve as another's abscissa are not plotted on their own.
 import * as api from "../api.js";
-import { prettyUnit } from "../util.js";
+import { prettyUnit, metricValues } from "../util.js";
 import { plotAccelerogram } from "../plots/accelerogram.js";
 import { plotSpectrum } from "../plots/spectrum.js";
 import { plotThirdOctave, referenceOf } from "../plots/third_octave.js";
@@ -173,7 +173,7 @@ function diagnosisTitle(axisName, role) {
 
 function buildDiagnosis(items, manifest) {
   const info = manifest.info || {};
-  const metrics = manifest.metrics || {};
+  const metrics = metricValues(manifest.metrics);
   const timeOf = (it) => (it.meta.axisMeta?.quantity || "") === "time" || /time$/.test(it.meta.axis || "");
   const timed = items.filter(timeOf);
   // the before/after is shown on the last passage: with two or more, the one the fit did not see
