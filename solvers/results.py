@@ -47,7 +47,7 @@ def split_key(key: str) -> tuple[str, str]:
     """``'sleeper.max_peak [m/s^2]'`` → ``('sleeper.max_peak', 'm/s^2')``; ValueError naming the
     key when it does not end with its unit in brackets."""
     i = key.rfind(" [")
-    if i <= 0 or not key.endswith("]") or i + 3 > len(key):
+    if i <= 0 or not key.endswith("]") or i + 3 >= len(key):
         raise ValueError(f"metric key {key!r}: must be 'name [unit]', e.g. 'sleeper.max_peak [m/s^2]' ('[-]' when dimensionless)")
     return key[:i], key[i + 2:-1]
 

@@ -7,6 +7,7 @@ import time
 import numpy as np
 import pytest
 
+from backend.client import metric_values
 from tests.backend.conftest import base_scenario, sweep_scenario, wait_job
 
 
@@ -81,7 +82,7 @@ def test_job_lifecycle_result_series_download(c, A):
     assert j["state"] == "queued" and j["kind"] == "receptance" and len(j["scenario_hash"]) == 64
     j = wait_job(c, j["id"], A)
     assert j["state"] == "succeeded", j
-    assert j["progress"] == 1.0 and j["attempts"] == 1 and j["metrics"]["peak [m/s^2]"] == pytest.approx(7.5)
+    assert j["progress"] == 1.0 and j["attempts"] == 1 and metric_values(j["metrics"])["peak [m/s^2]"] == pytest.approx(7.5)
     r = c.get(f"/api/v1/jobs/{j['id']}/result", headers=A).json()
     assert {s["name"]: s["length"] for s in r["series"]} == {"t": 100_000, "a": 100_000}
     # min/max decimation keeps the spike at sample n/3 and the extremes of the sine
@@ -93,7 +94,7 @@ def test_job_lifecycle_result_series_download(c, A):
     assert not w["decimated"] and w["n_total"] == 101 and min(w["x"]) >= 10.0 and max(w["x"]) <= 10.1
     assert c.get(f"/api/v1/jobs/{j['id']}/series/nope", headers=A).status_code == 404
     d = c.get(f"/api/v1/jobs/{j['id']}/download", params={"format": "json"}, headers=A).json()
-    assert len(d["arrays"]["a"]) == 100_000 and d["metrics"]["peak [m/s^2]"] == 7.5
+    assert len(d["arrays"]["a"]) == 100_000 and metric_values(d["metrics"])["peak [m/s^2]"] == 7.5
     csv = c.get(f"/api/v1/jobs/{j['id']}/download", params={"format": "csv"}, headers=A).text.splitlines()
     assert csv[0] == "metric,value" and any(l.startswith("peak [m/s^2],7.5") for l in csv)
     csv = c.get(f"/api/v1/jobs/{j['id']}/download", params={"format": "csv", "series": "a"}, headers=A).text.splitlines()
@@ -214,7 +215,7 @@ def test_fan_out_sweep_spreads_over_workers(c, A):
     j = wait_job(c, r.json()["id"], A, timeout=60)
     assert j["state"] == "succeeded", j
     res = c.get(f"/api/v1/jobs/{j['id']}/result", headers=A).json()
-    rows = res["tables"]["sweep"]
+    rows = {t["name"]: t["rows"] for t in res["tables"]}["sweep"]
     assert [row["stiffness [N/m]"] for row in rows] == vals  # each part ran with its own value
     pids = {row["pid [-]"] for row in rows}
     assert len(pids) == 2, pids  # both worker processes ran parts
@@ -298,7 +299,7 @@ def test_real_preset_passage_through_the_service(c, A):
     assert r.status_code == 202 and r.json()["kind"] == "passage"
     j = wait_job(c, r.json()["id"], A, timeout=120)
     assert j["state"] == "succeeded", j
-    peak = j["metrics"]["sleeper.max_peak [m/s^2]"]
+    peak = metric_values(j["metrics"])["sleeper.max_peak [m/s^2]"]
     assert check_gates(j["metrics"], [f"sleeper.max_peak > {peak * 1.01}"]) == []
     assert check_gates(j["metrics"], [f"sleeper.max_peak [m/s^2] > {peak * 0.99}"])
     res = c.get(f"/api/v1/jobs/{j['id']}/result", headers=A).json()
@@ -318,3 +319,33 @@ def test_a_receptance_mesh_too_coarse_for_f_max_is_refused_at_submit_naming_the_
     r = c.post("/api/v1/jobs", json={"scenario": s}, headers=A)
     assert r.status_code == 422, r.text
     assert "n_elements_per_span" in json.dumps(r.json()["detail"])
+
+
+def test_a_result_stored_by_older_code_is_served_typed(c, A):
+    """Issue 17: a manifest.json written before the typed metrics ({"name [unit]": value}) is
+    read and served as typed metrics, tables and provenance; the gates and downloads read it."""
+    from backend.client import check_gates
+    from tests.solvers.test_results import OLD_MANIFEST
+    j = wait_job(c, submit(c, A, steps=2, dt=0.01)["id"], A)
+    assert j["state"] == "succeeded", j
+    d = c.app.state.settings.data_dir / "results" / j["id"]
+    (d / "manifest.json").write_text(OLD_MANIFEST)
+    np.savez_compressed(d / "arrays.npz", t=np.array([0.0, 0.5, 1.0]), acc_sleeper=np.array([0.0, 3.25, -1.0]))
+    res = c.get(f"/api/v1/jobs/{j['id']}/result", headers=A)
+    assert res.status_code == 200, res.text
+    res = res.json()
+    m = {x["key"]: x for x in res["metrics"]}
+    assert m["sleeper.max_peak [m/s^2]"]["name"] == "sleeper.max_peak" and m["sleeper.max_peak [m/s^2]"]["unit"] == "m/s^2"
+    assert m["sleeper.max_peak [m/s^2]"]["value"] == 3.25 and m["sleeper.max_peak [m/s^2]"]["description"]
+    assert m["sleeper.decay_time [s]"]["value"] is None  # NaN: null in JSON
+    assert res["provenance"]["steps"] == [{"name": "bandpass", "parameters": {"f_low": 1.0, "f_high": 500.0}}]
+    assert res["tables"] == [{"name": "springs", "columns": [{"key": "element", "name": "element", "unit": ""},
+                                                             {"key": "stiffness [N/m]", "name": "stiffness", "unit": "N/m"}],
+                              "rows": [{"element": "pad", "stiffness [N/m]": 2e8}]}]
+    assert {s["name"]: s["length"] for s in res["series"]} == {"t": 3, "acc_sleeper": 3}
+    assert check_gates(res["metrics"], ["sleeper.max_peak > 3.3"]) == []
+    assert check_gates(res["metrics"], ["sleeper.max_peak [m/s^2] > 3.2"])
+    full = c.get(f"/api/v1/jobs/{j['id']}/download", params={"format": "json"}, headers=A).json()
+    assert metric_values(full["metrics"])["k1 [N/m]"] == 1.5e8 and full["arrays"]["acc_sleeper"] == [0.0, 3.25, -1.0]
+    csv = c.get(f"/api/v1/jobs/{j['id']}/download", params={"format": "csv"}, headers=A).text.splitlines()
+    assert csv == ["metric,value", "sleeper.max_peak [m/s^2],3.25", "k1 [N/m],150000000.0", "sleeper.decay_time [s],nan"]

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from backend.client import ServiceError, TrackVibClient, check_gates, parse_gate
+from backend.client import ServiceError, TrackVibClient, check_gates, metric_values, parse_gate
 from tests.backend.conftest import base_scenario, sweep_scenario
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -36,7 +36,7 @@ def test_client_round_trip(pg_server, tmp_path):
         assert job["state"] == "queued"
         job = c.wait(job["id"], timeout=60)
         assert job["state"] == "succeeded" and check_gates(job["metrics"], ["peak > 100"]) == []
-        assert c.result(job["id"])["metrics"]["peak [m/s^2]"] == 7.5
+        assert metric_values(c.result(job["id"])["metrics"])["peak [m/s^2]"] == 7.5
         s = c.series(job["id"], "a", max_points=100)
         assert len(s["y"]) <= 100 and max(s["y"]) == 7.5
         p = c.download(job["id"], tmp_path / "r.json")
@@ -60,6 +60,6 @@ def test_fan_out_on_the_external_cluster(pg_server):
         vals = [4e7, 6e7, 8e7, 1e8]
         job = c.wait(c.submit(sweep_scenario(vals, steps=3, dt=0.1))["id"], timeout=60)
         assert job["state"] == "succeeded", job
-        rows = c.result(job["id"])["tables"]["sweep"]
+        rows = {t["name"]: t["rows"] for t in c.result(job["id"])["tables"]}["sweep"]
         assert [r["stiffness [N/m]"] for r in rows] == vals
         assert len({r["pid [-]"] for r in rows}) == 2  # both dask worker processes computed parts

@@ -77,3 +77,41 @@ def test_metrics_cli(capsys):
     assert "sleeper.max_peak [m/s^2]" in {r["metric"] for r in rows}
     assert main(["metrics", "nope"]) == 2 and "not an analysis kind" in capsys.readouterr().err
     assert main(["metrics", "rig", "--preset", "tradys"]) == 2
+
+
+def _resolve(doc, schema):
+    while "$ref" in schema:
+        schema = doc["components"]["schemas"][schema["$ref"].rsplit("/", 1)[1]]
+    return schema
+
+
+def test_openapi_result_response_is_typed(client):
+    """Issue 17: the result's metrics, tables, series and provenance are models in the OpenAPI,
+    not free dicts (the browser and generated clients read fields, not parsed keys)."""
+    doc = client.get("/openapi.json").json()
+    ok = doc["paths"]["/api/v1/jobs/{job_id}/result"]["get"]["responses"]["200"]["content"]["application/json"]["schema"]
+    res = _resolve(doc, ok)
+    props = res["properties"]
+    metric = _resolve(doc, props["metrics"]["items"])
+    assert {"name", "unit", "value", "key"} <= set(metric["required"]) and "description" in metric["properties"]
+    assert metric["properties"]["unit"]["type"] == "string"
+    assert {"number", "null"} == {t.get("type") for t in metric["properties"]["value"]["anyOf"]}
+    prov = _resolve(doc, props["provenance"])
+    assert {"model", "package_version", "scenario_hash", "inputs_hash", "created", "steps"} <= set(prov["properties"])
+    step = _resolve(doc, prov["properties"]["steps"]["items"])
+    assert {"name", "parameters"} <= set(step["properties"])
+    table = _resolve(doc, props["tables"]["items"])
+    column = _resolve(doc, table["properties"]["columns"]["items"])
+    assert {"name", "columns", "rows"} <= set(table["properties"]) and {"key", "name", "unit"} <= set(column["properties"])
+    series = _resolve(doc, props["series"]["items"])
+    assert {"name", "quantity", "unit", "axis", "label", "group", "length"} == set(series["properties"])
+    # the job's metrics are the same Metric model
+    job = _resolve(doc, doc["components"]["schemas"]["JobOut"])
+    assert _resolve(doc, job["properties"]["metrics"]["items"]) == metric
+
+
+def test_series_info_is_the_solvers_series_meta():
+    """One definition of a series' description: the API's SeriesInfo extends solvers.results.SeriesMeta."""
+    from backend.api.schemas import SeriesInfo
+    from solvers.results import SeriesMeta
+    assert issubclass(SeriesInfo, SeriesMeta) and set(SeriesInfo.model_fields) == set(SeriesMeta.model_fields) | {"length"}

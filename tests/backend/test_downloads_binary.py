@@ -43,7 +43,7 @@ def test_hdf5_has_units_and_the_manifest(done):
     assert r.status_code == 200
     with h5py.File(io.BytesIO(r.content), "r") as h5:
         assert h5["a"].attrs["unit"] == "m/s^2" and h5["a"][()].max() == 7.5
-        assert json.loads(h5.attrs["metrics"])["peak [m/s^2]"] == 7.5
+        assert {m["key"]: m["value"] for m in json.loads(h5.attrs["metrics"])}["peak [m/s^2]"] == 7.5
 
 
 def test_unknown_series_is_404_naming_it(done):

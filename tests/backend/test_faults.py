@@ -11,6 +11,7 @@ import time
 import httpx
 import pytest
 
+from backend.client import metric_values
 from backend.jobs.store import Store
 from tests.backend.conftest import ROOT, base_scenario, child_env
 
@@ -75,7 +76,7 @@ def test_postgres_and_external_cluster_run_jobs(pg_server):
     jid = post(url, base_scenario(steps=3, dt=0.02), key)
     j = wait_state(url, jid, ("succeeded", "failed"), 30, key)
     assert j["state"] == "succeeded", j
-    assert j["metrics"]["undefined [-]"] is None  # NaN metric: null in JSON (PostgreSQL refuses NaN in json)
+    assert metric_values(j["metrics"])["undefined [-]"] is None  # NaN metric: null in JSON (PostgreSQL refuses NaN in json)
     assert Store(pg_server["db"], create=False).get(jid).state == "succeeded"  # the row is in PostgreSQL
 
 

@@ -60,7 +60,9 @@ def test_generated_client_submits_waits_and_reads(app_env, generated):
         j = get_job.sync(job_id=job.id, client=client, wait=30)
         assert j.state == "succeeded", j
         res = get_result.sync(job_id=job.id, client=client)
-        assert res.metrics["peak [m/s^2]"] == 7.5
+        typed = {m.key: (m.name, m.unit, m.value) for m in res.metrics}  # typed models, not a free dict
+        assert typed["peak [m/s^2]"] == ("peak", "m/s^2", 7.5)
+        assert res.provenance.scenario_hash == j.scenario_hash and res.provenance.model
     finally:
         c.headers.pop("X-API-Key", None)
 

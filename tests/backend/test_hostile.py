@@ -17,6 +17,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from backend.app import create_app
+from backend.client import metric_values
 from backend.core.settings import Settings
 from tests.backend.conftest import base_scenario
 
@@ -306,7 +307,7 @@ def test_download_amplification_is_deduplicated_and_streamed(app, done_job):
     r = app.get(url, params={"format": "csv", "series": ",".join(f"x{i}" for i in range(300))})
     assert r.status_code == 422 and "at most" in r.json()["detail"]
     j = app.get(url).json()
-    assert len(j["arrays"]["a"]) == 100_000 and j["metrics"]["peak [m/s^2]"] == 7.5
+    assert len(j["arrays"]["a"]) == 100_000 and metric_values(j["metrics"])["peak [m/s^2]"] == 7.5
 
 
 def test_series_decimation_keeps_extremes_vectorised(app, done_job):

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from tests.diagnosis import truth_world as tw
+from backend.client import metric_values
 from tests.e2e.conftest import shot
 from tests.e2e.test_dashboard import wait_succeeded
 
@@ -188,7 +189,7 @@ def test_diagnosis_from_uploads_names_the_flat_and_shows_the_gain(page, service,
     assert [r["p"] for r in rows] == ["0", "1"]
     assert "calibration" in rows[0]["cells"][1] and "validation" in rows[1]["cells"][1]
     for r in rows:
-        b, a = res["metrics"][f"passage{r['p']}.baseline.rmsd [-]"], res["metrics"][f"passage{r['p']}.extended.rmsd [-]"]
+        b, a = metric_values(res["metrics"])[f"passage{r['p']}.baseline.rmsd [-]"], metric_values(res["metrics"])[f"passage{r['p']}.extended.rmsd [-]"]
         assert float(r["cells"][2]) == pytest.approx(b, rel=2e-3) and float(r["cells"][3]) == pytest.approx(a, rel=2e-3)
         assert a < b and r["cells"][4].startswith("−"), r  # the extended model is closer on both passages
     assert "validated on passage 1" in page.inner_text("#diag-split")
@@ -202,8 +203,8 @@ def test_diagnosis_from_uploads_names_the_flat_and_shows_the_gain(page, service,
     assert {"measured", "nominal model", "extended model"} <= set(names), names
     assert all(t["points"] > 1000 for t in ba["traces"]), [(t["name"], t["points"]) for t in ba["traces"]]
     assert "Validation passage 1" in ba["title"] and f"{flat['gain_pct']:.1f} %" in ba["title"]
-    assert any(f"RMSD {res['metrics']['passage1.baseline.rmsd [-]']:.3g}" in a for a in ba["annotations"])
-    assert any(f"RMSD {res['metrics']['passage1.extended.rmsd [-]']:.3g}" in a for a in ba["annotations"])
+    assert any(f"RMSD {metric_values(res['metrics'])['passage1.baseline.rmsd [-]']:.3g}" in a for a in ba["annotations"])
+    assert any(f"RMSD {metric_values(res['metrics'])['passage1.extended.rmsd [-]']:.3g}" in a for a in ba["annotations"])
     assert any("Residual" in f["title"] and sum(t["points"] for t in f["traces"]) > 1000 for f in figs)
     bars = next(f for f in figs if f["title"].startswith("Validated gain per candidate cause"))
     cats = [y.split(" <span")[0] for y in bars["traces"][0]["y"]]

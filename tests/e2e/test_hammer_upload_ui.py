@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import pytest
 
+from backend.client import metric_values
 from tests.e2e.conftest import shot
 from tests.e2e.test_dashboard import plots, wait_succeeded
 
@@ -72,7 +73,7 @@ def test_hammer_upload_mapped_and_submitted_from_the_form(page, service, tmp_pat
     wait_succeeded(page)
     job_id = page.url.rsplit("/", 1)[-1]
     res = service.api("GET", f"/jobs/{job_id}/result").json()
-    assert res["kind"] == "hammer_record" and res["metrics"]["hits_accepted [-]"] == 3
+    assert res["kind"] == "hammer_record" and metric_values(res["metrics"])["hits_accepted [-]"] == 3
     assert res["scenario"]["analysis"]["force"]["unit"] == "N"      # resolved from the upload
     page.wait_for_function("() => document.querySelector('#plot-transfer .js-plotly-plot')")
     names = [n for p in plots(page, "#result") if p["id"] == "plot-transfer" for n in p["names"]]
@@ -114,7 +115,7 @@ def test_laser_record_upload_and_form(page, service, tmp_path):
     wait_succeeded(page)
     job_id = page.url.rsplit("/", 1)[-1]
     res = service.api("GET", f"/jobs/{job_id}/result").json()
-    assert res["kind"] == "laser_record" and res["metrics"]["sleepers [-]"] == 20   # spot −0.3 → 11.7 m: sleepers 0 … 19
+    assert res["kind"] == "laser_record" and metric_values(res["metrics"])["sleepers [-]"] == 20   # spot −0.3 → 11.7 m: sleepers 0 … 19
     # one unit (m/N): the figure is #plot-transfer itself, not a part inside it
     page.wait_for_function("() => document.querySelector('#plot-transfer.js-plotly-plot, #plot-transfer .js-plotly-plot')")
     names = [n for p in plots(page, "#result") if p["id"] == "plot-transfer" for n in p["names"]]

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import pytest
 
+from backend.client import metric_values
 from tests.e2e.conftest import SHOTS, shot
 from tests.e2e.test_dashboard import plots, wait_succeeded
 
@@ -31,7 +32,7 @@ def test_rig_form_run_and_plots(page, service):
     job_id = page.url.rsplit("/", 1)[-1]
     res = service.api("GET", f"/jobs/{job_id}/result").json()
     assert res["kind"] == "rig" and res["scenario"]["analysis"]["duration"] == 2
-    assert 50 <= res["metrics"]["amplification_peak_frequency [Hz]"] <= 60
+    assert 50 <= metric_values(res["metrics"])["amplification_peak_frequency [Hz]"] <= 60
     ps = plots(page, "#result")
     ids = {p["id"] for p in ps}
     assert {"plot-displacement", "plot-force", "plot-accelerogram", "plot-spectrum", "plot-transfer"} <= ids

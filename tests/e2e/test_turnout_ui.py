@@ -25,7 +25,7 @@ def _run_preset(page, service, name):
 def test_turnout_impact_and_modes_plots(page, service):
     job = _run_preset(page, service, "ratp-metro-turnout")
     res = service.api("GET", f"/jobs/{job}/result").json()
-    assert res["kind"] == "turnout_impact" and len(res["tables"]["levels_db"]) == 3
+    assert res["kind"] == "turnout_impact" and len({t["name"]: t["rows"] for t in res["tables"]}["levels_db"]) == 3
     ps = plots(page, "#result")
     ids = {p["id"] for p in ps}
     assert {"plot-impact_velocity", "plot-impact_point", "plot-accelerogram", "plot-force",
@@ -44,7 +44,7 @@ def test_turnout_impact_and_modes_plots(page, service):
 
     job = _run_preset(page, service, "delijn-tram-turnout-modes")
     res = service.api("GET", f"/jobs/{job}/result").json()
-    assert res["kind"] == "modes" and "trend_vs_reference" in res["tables"]
+    assert res["kind"] == "modes" and "trend_vs_reference" in {t["name"] for t in res["tables"]}
     ps = plots(page, "#result")
     ids = {p["id"] for p in ps}
     assert {"plot-mode_shapes", "plot-modal_sweep"} <= ids, ids
@@ -59,7 +59,7 @@ def test_turnout_impact_and_modes_plots(page, service):
 def test_turnout_passage_plots(page, service):
     job = _run_preset(page, service, "ratp-metro-turnout-passage")
     res = service.api("GET", f"/jobs/{job}/result").json()
-    assert res["kind"] == "turnout_passage" and len(res["tables"]["axles"]) == 4
+    assert res["kind"] == "turnout_passage" and len({t["name"]: t["rows"] for t in res["tables"]}["axles"]) == 4
     ps = plots(page, "#result")
     ids = {p["id"] for p in ps}
     assert {"plot-accelerogram", "plot-force", "plot-displacement", "plot-profile"} <= ids, ids

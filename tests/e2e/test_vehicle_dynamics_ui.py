@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from backend.client import metric_values
 from tests.e2e.conftest import SHOTS, shot
 from tests.e2e.test_dashboard import plots, wait_succeeded
 
@@ -33,7 +34,7 @@ def test_vehicle_dynamics_form_run_and_plots(page, service):
     job_id = page.url.rsplit("/", 1)[-1]
     res = service.api("GET", f"/jobs/{job_id}/result").json()
     assert res["kind"] == "vehicle_dynamics" and res["scenario"]["analysis"]["distance"] == 16
-    assert 1.5 < res["metrics"]["hunting_frequency_linear [Hz]"] < 1.9
+    assert 1.5 < metric_values(res["metrics"])["hunting_frequency_linear [Hz]"] < 1.9
     ps = plots(page, "#result")
     ids = {p["id"] for p in ps}
     assert {"plot-wheelset", "plot-accelerogram", "plot-angular_velocity", "plot-force", "plot-spectrum", "plot-hunting",

@@ -345,7 +345,7 @@ def _write_binary(f: ResultFiles, fmt: str, names: list, path: FsPath) -> None:
             m = f.meta.get(n)
             if m is not None:
                 ds.attrs.update({"unit": m.unit, "quantity": m.quantity, "axis": m.axis or "", "label": m.label})
-        man = f.manifest
+        man = f.result.manifest()  # the typed form, also for a manifest older code wrote
         for k in ("kind", "metrics", "provenance", "series", "warnings"):
             h5.attrs[k] = json.dumps(man.get(k), allow_nan=True)
 
