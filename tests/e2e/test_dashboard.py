@@ -115,6 +115,12 @@ def test_landing_one_click_runs_default_preset_and_shows_every_plot(page, servic
         assert all("[" in t for t in p["titles"].values() if t), p["titles"]  # a unit on every axis title
     res = service.api("GET", f"/jobs/{job_id}/result").json()
     assert res["kind"] == "passage"
+    # the metrics table reads the typed metrics: a row per Metric, its name, value and unit, the meaning as a tooltip
+    assert page.locator("#metrics tbody tr").count() == len(res["metrics"]) > 0
+    m0 = next(m for m in res["metrics"] if m["key"] == "sleeper.max_peak [m/s^2]")
+    cells = page.locator(f"#metrics tr[data-metric='{m0['key']}'] td")
+    assert cells.nth(0).text_content() == "sleeper.max_peak" and cells.nth(0).get_attribute("title") == m0["description"] != ""
+    assert cells.nth(2).text_content() == "m/s²" and float(cells.nth(1).text_content()) == pytest.approx(m0["value"], rel=1e-3)
     n_sensors = len(res["scenario"]["sensors"])
     acc = drawn["plot-accelerogram"]
     assert acc["traces"] == n_sensors and acc["points"] > 1000
