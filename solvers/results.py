@@ -6,8 +6,8 @@ twice never leaves a half-written result.
 """
 from __future__ import annotations
 
+import functools
 import json
-import math
 import os
 import tempfile
 from collections.abc import Iterator, Mapping, MutableMapping
@@ -177,16 +177,26 @@ class Metrics(RootModel[list[Metric]], MutableMapping):
     def __repr__(self) -> str:
         return f"Metrics({dict(self.items())!r})"
 
+    __str__ = __repr__
+
     def describe(self, kind: str) -> None:
         """Fill empty descriptions from the catalogue of ``kind`` (solvers/metrics.py)."""
-        from solvers import metrics as catalogue  # solvers.metrics imports nothing of solvers
-        if kind not in catalogue.CATALOGUE:
-            return
         for j, m in enumerate(self.root):
             if not m.description:
-                spec = catalogue.lookup(kind, m.key)
-                if spec is not None:
-                    self.root[j] = m.model_copy(update={"description": spec.meaning})
+                meaning = _meaning(kind, m.key)
+                if meaning:  # fields of a validated Metric: no second validation (a job list does this often)
+                    self.root[j] = Metric.model_construct(name=m.name, unit=m.unit, value=m.value, description=meaning)
+
+
+@functools.lru_cache(maxsize=8192)
+def _meaning(kind: str, key: str) -> str:
+    """The catalogue's meaning of a metric key of ``kind``, '' when it has none (cached: a job
+    list describes the same keys again and again)."""
+    from solvers import metrics as catalogue  # solvers.metrics imports nothing of solvers
+    if kind not in catalogue.CATALOGUE:
+        return ""
+    spec = catalogue.lookup(kind, key)
+    return spec.meaning if spec is not None else ""
 
 
 #: A table cell: a number, a label, a flag, or empty.

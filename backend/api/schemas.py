@@ -32,7 +32,8 @@ def metric_list(metrics: Any, kind: str) -> list[Metric]:
     ``kind``, with null for a value that is not finite."""
     m = Metrics.model_validate(metrics or {})
     m.describe(kind)
-    return [x if x.value is None or math.isfinite(x.value) else x.model_copy(update={"value": None}) for x in m.root]
+    return [x if x.value is None or math.isfinite(x.value)
+            else Metric.model_construct(name=x.name, unit=x.unit, value=None, description=x.description) for x in m.root]
 
 
 class Health(BaseModel):
