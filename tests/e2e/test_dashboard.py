@@ -176,6 +176,10 @@ def test_preset_form_change_field_submit_progress_and_transfer_plots(page, servi
         page.click("#download-report")
     html = open(d.value.path(), encoding="utf-8").read()
     assert "<h2>Metrics</h2>" in html and html.count("data:image/svg+xml") >= 2
+    # the report's metrics table reads the typed metrics: name, unit and meaning in columns of their own
+    import html as H
+    assert "<th>metric</th><th>value</th><th>unit</th><th>meaning</th>" in html
+    assert all(f"<td>{H.escape(m['name'])}</td>" in html for m in res["metrics"]) and res["metrics"]
     shot(page, "05-hammer-result")
 
 

@@ -40,7 +40,7 @@ th{background:#f2f2f2}figure{margin:1.5em 0}img{max-width:100%;border:1px solid 
 <p>Job <code>${esc(job.id)}</code> · analysis <strong>${esc(manifest.kind || job.kind || "")}</strong> · state ${esc(job.state || "")} · finished ${esc(job.finished_at || "")}</p>
 ${head}
 <h2>Provenance</h2>
-<p>Model: ${esc(prov.model || "")} · TrackVib ${esc(prov.package_version || "")} · scenario hash <code>${esc(prov.scenario_hash || job.scenario_hash || "")}</code> · created ${esc(prov.created || "")}</p>
+<p>Model: ${esc(prov.model || "")} · TrackVib ${esc(prov.package_version || "")} · scenario hash <code>${esc(prov.scenario_hash || job.scenario_hash || "")}</code>${prov.inputs_hash ? ` · inputs hash <code>${esc(prov.inputs_hash)}</code>` : ""} · created ${esc(prov.created || "")}</p>
 ${table((prov.steps || []).map((s) => ({ step: s.name, parameters: s.parameters })))}
 ${(manifest.warnings || []).length ? `<h2>Warnings</h2><ul>${manifest.warnings.map((w) => `<li>${esc(w)}</li>`).join("")}</ul>` : ""}
 <h2>Metrics</h2>${table(metrics)}
