@@ -30,8 +30,8 @@ export async function buildReport(job, manifest, figures, { headline = null } = 
     head = c.outerHTML;
   }
   const prov = manifest.provenance || {};
-  const metrics = Object.entries(manifest.metrics || {}).map(([k, v]) => ({ metric: k, value: v }));
-  const tables = Object.entries(manifest.tables || {}).map(([k, rows]) => `<h3>${esc(k)}</h3>${table(rows)}`).join("");
+  const metrics = (manifest.metrics || []).map((m) => ({ metric: m.name, value: m.value, unit: m.unit, meaning: m.description }));
+  const tables = (manifest.tables || []).map((t) => `<h3>${esc(t.name)}</h3>${table(t.rows)}`).join("");
   return `<!doctype html><html lang="en"><head><meta charset="utf-8"><title>TrackVib report: ${esc(job.name || job.id)}</title>
 <style>body{font-family:system-ui,sans-serif;max-width:1000px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;margin:.5em 0 1.5em}td,th{border:1px solid #bbb;padding:.25em .6em;text-align:left;font-variant-numeric:tabular-nums}
@@ -40,7 +40,7 @@ th{background:#f2f2f2}figure{margin:1.5em 0}img{max-width:100%;border:1px solid 
 <p>Job <code>${esc(job.id)}</code> · analysis <strong>${esc(manifest.kind || job.kind || "")}</strong> · state ${esc(job.state || "")} · finished ${esc(job.finished_at || "")}</p>
 ${head}
 <h2>Provenance</h2>
-<p>Model: ${esc(prov.model || "")} · TrackVib ${esc(prov.package_version || "")} · scenario hash <code>${esc(prov.scenario_hash || job.scenario_hash || "")}</code> · created ${esc(prov.created || "")}</p>
+<p>Model: ${esc(prov.model || "")} · TrackVib ${esc(prov.package_version || "")} · scenario hash <code>${esc(prov.scenario_hash || job.scenario_hash || "")}</code>${prov.inputs_hash ? ` · inputs hash <code>${esc(prov.inputs_hash)}</code>` : ""} · created ${esc(prov.created || "")}</p>
 ${table((prov.steps || []).map((s) => ({ step: s.name, parameters: s.parameters })))}
 ${(manifest.warnings || []).length ? `<h2>Warnings</h2><ul>${manifest.warnings.map((w) => `<li>${esc(w)}</li>`).join("")}</ul>` : ""}
 <h2>Metrics</h2>${table(metrics)}
