@@ -21,7 +21,8 @@ x-trackvib: &trackvib
     DASK_SCHEDULER_ADDRESS: tcp://scheduler:8786
 
 # The database URL (with its password) goes to the services that open the database, the API
-# and the workers; the Dask scheduler never touches it and does not get it.
+# and the workers; the Dask scheduler never touches it and does not get it (not even inside the
+# tasks: a worker reads the URL from this environment, the API does not send it along).
 x-db: &db-env
   <<: *env
   TRACKVIB_DB_URL: postgresql://trackvib:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD in .env}@db:5432/trackvib

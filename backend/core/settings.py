@@ -120,10 +120,17 @@ class Settings(BaseSettings):
         return d if (d / "index.html").is_file() else None
 
     def worker_config(self) -> dict:
-        """What a job task needs on a worker (plain, picklable)."""
-        return {"db_url": self.database_url, "data_dir": str(self.data_dir.resolve()),
-                "modules": list(self.analysis_modules),
+        """What a job task needs on a worker (plain, picklable) -- and no secret: the Dask
+        scheduler holds every task's arguments in clear (a message broker would store them),
+        so the database URL, which can carry a password, is not among them. A worker opens
+        the database of its own ``TRACKVIB_DB_URL`` (:meth:`worker_env` in embedded mode)."""
+        return {"data_dir": str(self.data_dir.resolve()), "modules": list(self.analysis_modules),
                 "heartbeat_interval": self.heartbeat_interval}
+
+    def worker_env(self) -> dict:
+        """Environment of the embedded LocalCluster's worker processes: the database URL,
+        handed to each nanny in this process (never through the scheduler)."""
+        return {"TRACKVIB_DB_URL": self.database_url}
 
     def limits(self) -> dict:
         """The scenario limits (plain, picklable: handed to the request processes)."""

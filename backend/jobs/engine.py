@@ -129,7 +129,7 @@ class Engine:
         if s.embedded:
             self.cluster = LocalCluster(n_workers=s.workers, threads_per_worker=1, processes=True,
                                         host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                                        silence_logs=logging.WARNING)
+                                        silence_logs=logging.WARNING, env=s.worker_env())
             self.client = Client(self.cluster, set_as_default=False)
         else:
             self.client = Client(s.dask_scheduler_address, set_as_default=False, timeout=30)

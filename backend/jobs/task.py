@@ -9,6 +9,7 @@ task that was superseded (re-dispatched, interrupted) writes nothing.
 """
 from __future__ import annotations
 
+import functools
 import importlib
 import json
 import os
@@ -171,13 +172,33 @@ def clean_temp_files(res_dir: Path) -> int:
     return n
 
 
+@functools.lru_cache(maxsize=8)
+def _store(env_url: Optional[str], data_dir: str) -> Store:
+    """The store of this worker process (one per database, kept for the next jobs)."""
+    from ..core.settings import Settings
+    return Store(Settings(data_dir=data_dir).database_url, create=False)
+
+
+def worker_store(data_dir: str) -> Store:
+    """The database this worker opens, from its own settings: ``TRACKVIB_DB_URL`` in its
+    environment (embedded mode: set by the API on the LocalCluster's nannies; scale-out: the
+    worker's container), else the SQLite file in the jobs' data dir. The URL (it may carry
+    a password) never travels in a task's arguments, which the Dask scheduler holds."""
+    return _store(os.environ.get("TRACKVIB_DB_URL"), data_dir)
+
+
 def execute_job(job_id: str, key: str, cfg: dict, max_attempts: int = 3) -> str:
-    """Run job ``job_id`` under engine key ``key``; returns the final state (or 'skipped')."""
+    """Run job ``job_id`` under engine key ``key``; returns the final state (or 'skipped').
+
+    ``cfg`` is :meth:`Settings.worker_config`: plain and free of secrets."""
     for m in cfg.get("modules", []):
         importlib.import_module(m)
-    store = Store(cfg["db_url"], create=False)
+    store = worker_store(cfg["data_dir"])
     job = store.claim(job_id, key, _worker_address(), os.getpid(), max_attempts)
     if job is None:
+        if store.get(job_id, light=True) is None:  # not superseded: this is another database
+            raise RuntimeError(f"job {job_id} is not in this worker's database "
+                               f"({_masked(store.url)}): give the worker the API's TRACKVIB_DB_URL")
         return "skipped"
     mon = _Monitor(store, job_id, key, float(cfg.get("heartbeat_interval", 1.0)))
     data_dir = Path(cfg["data_dir"])
@@ -232,6 +253,15 @@ def _execute(store: Store, job, job_id: str, key: str, cfg: dict, mon: _Monitor,
     result.save(res_dir)
     ok = store.finish(job_id, key, "succeeded", "done", metrics=dict(result.metrics), result_dir=rel)
     return "succeeded" if ok else "skipped"
+
+
+def _masked(url: str) -> str:
+    """``url`` without its password (for messages)."""
+    from sqlalchemy.engine import make_url
+    try:
+        return make_url(url).render_as_string(hide_password=True)
+    except Exception:
+        return url.split("://", 1)[0] + "://..."
 
 
 def _jsonable(x):

@@ -2,6 +2,7 @@
 processes, real ``dask scheduler``/``dask worker`` processes and a fresh PostgreSQL schema."""
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -11,6 +12,7 @@ import sys
 import time
 import uuid
 from pathlib import Path
+from typing import Optional
 
 import httpx
 import pytest
@@ -146,36 +148,49 @@ def fresh_pg():
 DASK = str(Path(sys.executable).with_name("dask")) if Path(sys.executable).with_name("dask").exists() else "dask"
 
 
-@pytest.fixture(scope="session")
-def dask_cluster(tmp_path_factory):
-    """Real ``dask scheduler`` + two ``dask worker --nthreads 1`` processes on loopback."""
-    tmp = tmp_path_factory.mktemp("dask")
+@contextlib.contextmanager
+def external_cluster(tmp: Path, db_url: Optional[str] = None, n: int = 2):
+    """Real ``dask scheduler`` + ``n`` ``dask worker --nthreads 1`` processes on loopback;
+    yields the scheduler address. The workers open the database of their own environment
+    (``db_url``: TRACKVIB_DB_URL; None: the SQLite file in the jobs' data dir), as in the
+    compose deployment: the URL is not in the tasks' arguments, and the scheduler does not get it."""
     port = free_port()
     addr = f"tcp://127.0.0.1:{port}"
     env = child_env()
+    env.pop("TRACKVIB_DB_URL", None)
     procs = [subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--no-dashboard"], env=env, cwd=ROOT, stdout=open(tmp / "sched.log", "wb"),
                               stderr=subprocess.STDOUT, start_new_session=True)]
-    time.sleep(1.5)
-    for i in range(2):
-        procs.append(subprocess.Popen([DASK, "worker", addr, "--nthreads", "1", "--nworkers", "1",
-                                       "--host", "127.0.0.1", "--no-dashboard", "--name", f"w{i}"],
-                                      env=env, cwd=ROOT, stdout=open(tmp / f"worker{i}.log", "wb"),
-                                      stderr=subprocess.STDOUT, start_new_session=True))
-    from distributed import Client
-    with Client(addr, timeout=30) as c:
-        c.wait_for_workers(2, timeout=40)
-    yield addr
-    for p in reversed(procs):
-        try:
-            os.killpg(p.pid, signal.SIGTERM)
-        except ProcessLookupError:
-            pass
-    for p in procs:
-        try:
-            p.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
+    wenv = dict(env, **({"TRACKVIB_DB_URL": db_url} if db_url else {}))
+    try:
+        time.sleep(1.5)
+        for i in range(n):
+            procs.append(subprocess.Popen([DASK, "worker", addr, "--nthreads", "1", "--nworkers", "1",
+                                           "--host", "127.0.0.1", "--no-dashboard", "--name", f"w{i}"],
+                                          env=wenv, cwd=ROOT, stdout=open(tmp / f"worker{i}.log", "wb"),
+                                          stderr=subprocess.STDOUT, start_new_session=True))
+        from distributed import Client
+        with Client(addr, timeout=30) as c:
+            c.wait_for_workers(n, timeout=40)
+        yield addr
+    finally:
+        for p in reversed(procs):
+            try:
+                os.killpg(p.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+        for p in procs:
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+
+
+@pytest.fixture(scope="session")
+def dask_cluster(pg_url, tmp_path_factory):
+    """The session's external cluster; its workers serve the ``pg_url`` database."""
+    with external_cluster(tmp_path_factory.mktemp("dask"), pg_url) as addr:
+        yield addr
 
 
 @pytest.fixture(scope="session")

@@ -177,12 +177,39 @@ def test_cancel_queued_job(c, A):
         assert j["attempts"] <= 1
 
 
+def test_task_arguments_carry_no_database_url(c, A, app_env):
+    """The Dask scheduler holds every task's arguments in clear (a broker would store them):
+    the database URL, which for PostgreSQL can carry a password, is not among them; the
+    workers open the database of their own environment (set on the LocalCluster's nannies)."""
+    engine, settings = app_env["app"].state.engine, app_env["settings"]
+    seen = []
+    real = engine.client.submit
+
+    def spy(fn, *args, **kw):
+        seen.append((getattr(fn, "__name__", ""), args, kw))
+        return real(fn, *args, **kw)
+    engine.client.submit = spy
+    try:
+        j = submit(c, A, steps=1, dt=0.01, probe="db-url")
+        done = wait_job(c, j["id"], A)
+    finally:
+        del engine.client.submit  # the Client's own method again
+    assert done["state"] == "succeeded", done  # the worker found the database without being told
+    calls = [(a, kw) for name, a, kw in seen if name == "execute_job"]
+    assert calls, seen
+    db_file = str((settings.data_dir / "trackvib.db").resolve())
+    for args, kw in calls:
+        text = repr((args, kw))
+        assert settings.database_url not in text and db_file not in text and "sqlite" not in text, text
+        assert "db_url" not in args[2], args[2]
+
+
 def test_long_poll_returns_when_done(c, A):
     j = submit(c, A, steps=10, dt=0.05)
     t0 = time.monotonic()
     r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 20}, headers=A).json()
     dt = time.monotonic() - t0
-    assert r["state"] == "succeeded" and dt < 10
+    assert r["state"] == "succeeded" and dt < 10, (dt, r)
     t0 = time.monotonic()
     c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 20}, headers=A)
     assert time.monotonic() - t0 < 1  # already over: no waiting

@@ -65,3 +65,38 @@ def test_keys_are_stored_hashed(tmp_path):
     rows = sqlite3.connect(db).execute("select key_hash from users").fetchall()
     assert rows == [(hash_key(key),)]
     assert sqlite3.connect(db).execute("pragma journal_mode").fetchone()[0] == "wal"
+
+
+def test_worker_config_has_no_database_url_the_nannies_get_it():
+    """A secret stays out of task payloads (the scheduler keeps them in clear)."""
+    import json
+
+    from backend.jobs.task import _masked
+    s = Settings(db_url="postgresql://tv:s3cret@db:5432/tv")
+    cfg = json.dumps(s.worker_config())
+    assert "s3cret" not in cfg and "postgresql" not in cfg and "db_url" not in cfg
+    assert s.worker_env() == {"TRACKVIB_DB_URL": "postgresql+psycopg://tv:s3cret@db:5432/tv"}
+    assert "s3cret" not in _masked(s.database_url) and "db:5432/tv" in _masked(s.database_url)
+
+
+def test_a_worker_opens_its_own_database_and_says_when_the_job_is_not_in_it(tmp_path, monkeypatch):
+    from backend.jobs.store import Store
+    from backend.jobs.task import execute_job, worker_store
+    data = tmp_path / "data"
+    data.mkdir()
+    main = Store(Settings(data_dir=data).database_url)
+    other = tmp_path / "other.db"
+    Store(f"sqlite:///{other}")
+    u = main.ensure_user("w")
+    job = main.submit(u.id, "receptance", "{}", "h")
+    key = main.mark_dispatched(job.id)
+    cfg = Settings(data_dir=data).worker_config()
+    monkeypatch.setenv("TRACKVIB_DB_URL", f"sqlite:///{other}")  # a worker set up for another database
+    with pytest.raises(RuntimeError, match="not in this worker's database .*other.db.*TRACKVIB_DB_URL"):
+        execute_job(job.id, key, cfg)
+    assert main.get(job.id).state == "queued" and main.get(job.id).attempts == 0  # nothing written
+    monkeypatch.delenv("TRACKVIB_DB_URL")
+    assert worker_store(cfg["data_dir"]).url == main.url  # without it: the SQLite file of the data dir
+    assert execute_job(job.id, key, cfg) == "failed"  # claimed there ("{}" is no scenario), and recorded
+    j = main.get(job.id)
+    assert j.state == "failed" and j.attempts == 1 and "ValidationError" in j.message

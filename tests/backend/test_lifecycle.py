@@ -12,7 +12,7 @@ import httpx
 import pytest
 
 from backend.jobs.store import Store
-from tests.backend.conftest import DASK, ROOT, base_scenario, child_env, free_port
+from tests.backend.conftest import DASK, ROOT, base_scenario, child_env, external_cluster, free_port
 from tests.backend.test_faults import post, wait_state
 
 pytestmark = pytest.mark.slow
@@ -39,10 +39,15 @@ def _health(url):
     return httpx.get(url + "/api/v1/health", timeout=10).json()
 
 
-def test_two_api_processes_on_one_database_run_every_job(server_factory, dask_cluster, fresh_pg, tmp_path):
+def test_two_api_processes_on_one_database_run_every_job(server_factory, fresh_pg, tmp_path):
     """Was: each reconciler re-queued the other's jobs, 5/5 failed within 6 s. Now one engine
     holds the lease, the other is standby and takes over when the first dies."""
-    env = dict(TRACKVIB_DB_URL=fresh_pg, TRACKVIB_DATA_DIR=tmp_path / "data", DASK_SCHEDULER_ADDRESS=dask_cluster,
+    with external_cluster(tmp_path, fresh_pg) as addr:  # workers of this database (their own URL)
+        _two_api_processes(server_factory, fresh_pg, addr, tmp_path)
+
+
+def _two_api_processes(server_factory, fresh_pg, addr, tmp_path):
+    env = dict(TRACKVIB_DB_URL=fresh_pg, TRACKVIB_DATA_DIR=tmp_path / "data", DASK_SCHEDULER_ADDRESS=addr,
                TRACKVIB_ENGINE_LEASE_TTL=3, TRACKVIB_HEARTBEAT_TIMEOUT=8, TRACKVIB_CONCURRENCY=2)
     a = server_factory(**env).start()
     b = server_factory(**env).start()
