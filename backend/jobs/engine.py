@@ -75,20 +75,33 @@ class Notifier:
             if not f.done():
                 f.set_result(None)
 
-    async def wait(self, job_id: str, timeout: float) -> None:
+    def register(self, job_id: str):
+        """A future that ``notify(job_id)`` completes (call on the loop). Register *before*
+        reading the job's row: an end notified between the read and the wait is then not
+        lost (the waiter would sleep out its timeout)."""
         import asyncio
         f = asyncio.get_running_loop().create_future()
         self._waiters.setdefault(job_id, set()).add(f)
+        return f
+
+    def discard(self, job_id: str, f) -> None:
+        w = self._waiters.get(job_id)
+        if w is not None:
+            w.discard(f)
+            if not w:
+                self._waiters.pop(job_id, None)
+
+    async def wait(self, job_id: str, timeout: float, f=None) -> None:
+        """Until ``job_id`` is notified (on ``f`` from :meth:`register`, else a new one) or
+        ``timeout`` [s] passed."""
+        import asyncio
+        f = self.register(job_id) if f is None else f
         try:
             await asyncio.wait_for(f, timeout)
         except asyncio.TimeoutError:
             pass
         finally:
-            w = self._waiters.get(job_id)
-            if w is not None:
-                w.discard(f)
-                if not w:
-                    self._waiters.pop(job_id, None)
+            self.discard(job_id, f)
 
 
 class Engine:
@@ -100,6 +113,7 @@ class Engine:
         self.events_set: set[str] = set()
         self.restarted: set[str] = set()
         self._wake = threading.Event()
+        self._cancel_due = threading.Event()  # a cancel was requested through this API
         self._stop = threading.Event()
         self._thread: Optional[threading.Thread] = None
         self.error: str = ""
@@ -168,7 +182,10 @@ class Engine:
             except Exception:
                 pass
 
-    def wake(self) -> None:
+    def wake(self, cancel: bool = False) -> None:
+        """Run the loop now (a submit, a task's end); ``cancel``: a cancel was requested."""
+        if cancel:
+            self._cancel_due.set()
         self._wake.set()
 
     # ------------------------------------------------------------------ lease
@@ -279,27 +296,38 @@ class Engine:
     # ------------------------------------------------------------------ loop
     def _loop(self) -> None:
         while not self._stop.is_set():
+            self._wake.clear()  # before the work: a wake() during it runs the loop again at once
             try:
-                self._refresh()
-                if self._lost.is_set():
-                    self._drop()
-                if self.active.is_set():
-                    self._collect()
-                    now = time.monotonic()
-                    if now - self._reconciled >= self.settings.poll_interval:
-                        # heartbeats and lost tasks: on its period, not on every wake (a submit,
-                        # a task's end), which then costs one query less before the dispatch
-                        self._reconciled = now
-                        self._reconcile()
-                    self._cancel()
-                    self._dispatch()
+                self._turn()
                 self.error = ""
             except Exception as exc:  # keep the engine alive: a DB or scheduler hiccup must not end it
                 self.error = f"{type(exc).__name__}: {exc}"
                 log.exception("engine loop")
                 self._stop.wait(1.0)
             self._wake.wait(self.settings.poll_interval)
-            self._wake.clear()
+
+    def _turn(self) -> None:
+        try:
+            if self._lost.is_set():
+                self._drop()
+            if self.active.is_set():
+                self._collect()
+                now = time.monotonic()
+                periodic = now - self._reconciled >= self.settings.poll_interval
+                if periodic:
+                    # heartbeats, lost tasks, cancels (also those requested through another API
+                    # process) and their grace: on the period, not on every wake (a submit, a
+                    # task's end), which then goes straight to the dispatch
+                    self._reconciled = now
+                    self._reconcile()
+                if periodic or self._cancel_due.is_set():
+                    self._cancel_due.clear()
+                    self._cancel()
+                self._dispatch()
+        finally:
+            # after the dispatch, so that its scheduler round trip (every 2 s) is no job's wait;
+            # also after a failed turn (a lost client is reconnected here)
+            self._refresh()
 
     def _drop(self) -> None:
         """The lease was taken over: forget the futures (the new holder re-queues the jobs;
@@ -332,14 +360,12 @@ class Engine:
             if not healthy:
                 return  # every worker is suspect: wait for restarts rather than feed a frozen one
             place = {"workers": healthy, "allow_other_workers": False}
-        for job in self.store.next_queued(free):
-            key = self.store.mark_dispatched(job.id)
-            if key is None:
-                continue
-            fut = self.client.submit(execute_job, job.id, key, self.settings.worker_config(),
-                                     self.settings.max_attempts, key=key, pure=False, retries=0, **place)
-            fut.add_done_callback(lambda _f, jid=job.id: self._done(jid))
-            self.futures[job.id] = fut
+        cfg = self.settings.worker_config()
+        for job_id, key in self.store.dispatch_next(free):
+            fut = self.client.submit(execute_job, job_id, key, cfg, self.settings.max_attempts,
+                                     key=key, pure=False, retries=0, **place)
+            fut.add_done_callback(lambda _f, jid=job_id: self._done(jid))
+            self.futures[job_id] = fut
 
     def _done(self, job_id: str) -> None:
         """A task ended (Dask's callback thread). The task wrote its outcome before returning,

@@ -15,7 +15,7 @@ import uuid
 from datetime import datetime, timedelta
 from typing import Iterable, Optional
 
-from sqlalchemy import case, create_engine, delete, event, func, select, text, update
+from sqlalchemy import String, case, cast, create_engine, delete, event, func, select, text, update
 from sqlalchemy.engine import Engine
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, defer, sessionmaker
@@ -221,11 +221,23 @@ class Store:
         return self.get(job_id)
 
     # -------------------------------------------------- engine side (dispatcher)
-    def next_queued(self, n: int) -> list[Job]:
-        with self.Session() as s:
-            return list(s.scalars(select(Job).options(_LIGHT).where(Job.state == "queued", Job.engine_key.is_(None),
-                                                    Job.cancel_requested.is_(False))
-                                  .order_by(Job.created_at, Job.id).limit(n)))
+    def dispatch_next(self, n: int) -> list[tuple[str, str]]:
+        """Give the ``n`` oldest dispatchable queued jobs their new deterministic engine key
+        ``job-<id>-<n>`` (n = dispatch count) in one statement; returns (id, key), oldest first.
+
+        One ``UPDATE ... RETURNING`` instead of a read and a write transaction per job (the
+        dispatch is on every job's critical path); the outer conditions repeat the inner
+        ones, so a row another writer moved on meanwhile (cancelled, dispatched by an engine
+        that lost its lease) is left alone, as :meth:`mark_dispatched` does."""
+        ready = (Job.state == "queued", Job.engine_key.is_(None), Job.cancel_requested.is_(False))
+        oldest = select(Job.id).where(*ready).order_by(Job.created_at, Job.id).limit(n).scalar_subquery()
+        key = "job-" + Job.id + "-" + cast(Job.dispatches + 1, String)
+        with self.Session.begin() as s:
+            rows = s.execute(update(Job).where(Job.id.in_(oldest), *ready)
+                             .values(dispatches=Job.dispatches + 1, engine_key=key, message="dispatched to the engine")
+                             .returning(Job.id, Job.engine_key, Job.created_at)
+                             .execution_options(synchronize_session=False)).all()
+        return [(r[0], r[1]) for r in sorted(rows, key=lambda r: (r[2], r[0]))]
 
     def in_flight(self) -> list[Job]:
         with self.Session() as s:

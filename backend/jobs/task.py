@@ -60,7 +60,9 @@ class _Monitor:
         self.lost = False
         self._stop = threading.Event()
         self._event = _event(f"cancel-{job_id}")
-        self._event_checked = 0.0
+        # the claim has just read the cancel flag: the first look at the Event (a round trip
+        # to the scheduler) can wait its 0.5 s like every later one, off the job's start
+        self._event_checked = time.monotonic()
         self._thread = threading.Thread(target=self._loop, daemon=True, name=f"heartbeat-{job_id}")
         self._thread.start()
 

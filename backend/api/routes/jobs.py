@@ -108,13 +108,18 @@ async def get_job(request: Request, job_id: str = JobId,
     """The job. With ``wait``, the answer comes when the job ends or after ``wait`` seconds:
     the engine wakes waiting requests when it sees a job end (the row is re-read at least
     once a second as well)."""
-    j = await asyncio.to_thread(_own, store, job_id, user)
     end = time.monotonic() + wait
     notifier = request.app.state.engine.notifier
-    while j.state not in TERMINAL and time.monotonic() < end:
-        await notifier.wait(job_id, min(1.0, max(0.0, end - time.monotonic())))
-        j = await asyncio.to_thread(_own, store, job_id, user)
-    return JobOut.of(j)
+    while True:
+        f = notifier.register(job_id)  # before the read: an end notified meanwhile is not missed
+        try:
+            j = await asyncio.to_thread(_own, store, job_id, user)
+            left = end - time.monotonic()
+            if j.state in TERMINAL or left <= 0:
+                return JobOut.of(j)
+            await notifier.wait(job_id, min(1.0, left), f)
+        finally:
+            notifier.discard(job_id, f)
 
 
 @router.get("/{job_id}/scenario", responses={**NOT_FOUND, 200: {"content": {"application/json": {}},
@@ -135,7 +140,7 @@ def cancel(request: Request, job_id: str = JobId, user: User = Depends(current_u
     if j.state in TERMINAL:
         return JobOut.of(j)
     j = store.request_cancel(job_id)
-    request.app.state.engine.wake()
+    request.app.state.engine.wake(cancel=True)
     return JobOut.of(j)
 
 
