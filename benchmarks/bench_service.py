@@ -9,7 +9,14 @@ SQLite WAL) in a temporary data directory. The job is the engine's test double
 service's own cost (HTTP, database, Dask, result files), not a solver's.
 
 1. latency: one client, sequential trivial jobs, submit → long-poll until done → GET result;
-   median and p95 [ms].
+   median and p95 [ms], and the median per phase from the job's time stamps.
+   ``--against CHECKOUT``: this checkout and another one (e.g. main) up at once, the jobs
+   alternated between them, so the machine's load hits both alike; also the service's CPU per
+   job. On the shared 2-core machine (load 12-23) that gave main 435 / 101 ms median and this
+   change 371 / 100 ms, p95 820 / 347 against 701 / 270 ms: the waiting removed is ~11 ms
+   of a job's path (dispatch, first cancel check); the service spends ~85 ms of CPU per job
+   (much of it on the 48 kB scenario), so the 30 ms goal is not reachable at that load. The
+   step-by-step table is in docs/architecture.md ("where the time goes").
 2. throughput: 20 concurrent clients submit 200 trivial jobs in all and wait for each; all
    must succeed; jobs per second and the peak RSS of the API process and of the whole
    service (API + scheduler + workers) [MiB].
@@ -38,7 +45,6 @@ import psutil
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-DOUBLE_DIR = ROOT / "tests" / "backend"
 
 
 def scenario(**double) -> dict:
@@ -50,7 +56,7 @@ def scenario(**double) -> dict:
 
 
 class Service:
-    def __init__(self, workers: int, **env):
+    def __init__(self, workers: int, root: Path = ROOT, **env):
         s = socket.socket()
         s.bind(("127.0.0.1", 0))
         self.port = s.getsockname()[1]
@@ -58,10 +64,11 @@ class Service:
         self.url = f"http://127.0.0.1:{self.port}"
         self.tmp = tempfile.TemporaryDirectory(prefix="tvbench-")
         e = dict(os.environ)
-        e.update(PYTHONPATH=os.pathsep.join([str(ROOT), str(DOUBLE_DIR)]), TRACKVIB_ANALYSIS_MODULES='["jobdouble"]',
+        e.update(PYTHONPATH=os.pathsep.join([str(root), str(root / "tests" / "backend")]),
+                 TRACKVIB_ANALYSIS_MODULES='["jobdouble"]',
                  TRACKVIB_DATA_DIR=self.tmp.name, TRACKVIB_PORT=str(self.port), TRACKVIB_WORKERS=str(workers),
                  TRACKVIB_QUEUE_LIMIT="100000", **{k: str(v) for k, v in env.items()})
-        self.proc = subprocess.Popen([sys.executable, "-m", "backend.service_cli", "serve"], cwd=ROOT, env=e,
+        self.proc = subprocess.Popen([sys.executable, "-m", "backend.service_cli", "serve"], cwd=root, env=e,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         end = time.monotonic() + 60
         while time.monotonic() < end:
@@ -80,6 +87,19 @@ class Service:
         own = p.memory_info().rss
         tree = own + sum(c.memory_info().rss for c in p.children(recursive=True))
         return own / 2**20, tree / 2**20
+
+    def cpu(self) -> float:
+        """CPU time used so far by the whole service (API, request processes, scheduler,
+        workers), user + system [s]."""
+        p = psutil.Process(self.proc.pid)
+        t = 0.0
+        for q in [p] + p.children(recursive=True):
+            try:
+                c = q.cpu_times()
+                t += c.user + c.system
+            except psutil.Error:
+                pass
+        return t
 
     def close(self):
         self.proc.send_signal(signal.SIGTERM)
@@ -143,6 +163,36 @@ def bench_latency(n: int) -> dict:
     phases = {k: 1e3 * statistics.median(p[k] for p in PHASES) for k in PHASES[0]}
     return {"n": n, "median_ms": 1e3 * statistics.median(lat), "p95_ms": 1e3 * p95, "max_ms": 1e3 * lat[-1],
             "phases_median_ms": phases}
+
+
+def bench_latency_against(n: int, other: Path) -> dict:
+    """Latency of this checkout and of ``other`` (another checkout, e.g. ``git worktree add
+    /tmp/base main``), both services up at once and the jobs alternated between them, so that
+    the machine's load (which moves the figures by a factor of three on a shared machine) hits
+    both alike."""
+    svcs = {"this": Service(workers=2), "other": Service(workers=2, root=other)}
+    lat: dict[str, list[float]] = {k: [] for k in svcs}
+    try:
+        https = {k: httpx.Client(base_url=v.url, timeout=60) for k, v in svcs.items()}
+        body = {"scenario": scenario(steps=0, n=10)}
+        for k, v in svcs.items():
+            with ThreadPoolExecutor(2) as ex:  # warm-up: imports on both workers
+                list(ex.map(lambda i: run_job(httpx.Client(base_url=v.url, timeout=60),
+                                              {"scenario": scenario(steps=1, dt=0.3, warm=i)}), range(2)))
+        cpu0 = {k: v.cpu() for k, v in svcs.items()}
+        for i in range(n):
+            for k in (("this", "other") if i % 2 else ("other", "this")):
+                lat[k].append(run_job(https[k], body))
+        cpu = {k: (v.cpu() - cpu0[k]) / n for k, v in svcs.items()}
+    finally:
+        for v in svcs.values():
+            v.close()
+    out = {"n": n, "load": os.getloadavg()[0]}
+    for k, v in lat.items():
+        v.sort()
+        out[k] = {"median_ms": 1e3 * statistics.median(v), "p95_ms": 1e3 * v[min(len(v) - 1, int(round(0.95 * (len(v) - 1))))],
+                  "cpu_ms": 1e3 * cpu[k]}
+    return out
 
 
 def bench_throughput(n_jobs: int, n_clients: int) -> dict:
@@ -228,8 +278,18 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="smaller counts")
     ap.add_argument("--part-ms", type=float, default=50.0)
     ap.add_argument("--only", choices=["latency"], help="run only this part")
+    ap.add_argument("--against", type=Path, metavar="CHECKOUT",
+                    help="latency only: this checkout against another one, jobs alternated between the two")
     a = ap.parse_args(argv)
     n_lat, n_jobs, n_runs = (10, 40, 40) if a.quick else (50, 200, 200)
+    if a.against:
+        r = bench_latency_against(n_lat, a.against.resolve())
+        for k, name in (("other", str(a.against)), ("this", str(ROOT))):
+            print(f"latency (trivial job, embedded, {r['n']} alternated) {name}: median {r[k]['median_ms']:.0f} ms, "
+                  f"p95 {r[k]['p95_ms']:.0f} ms; service CPU {r[k]['cpu_ms']:.0f} ms per job (all its processes, "
+                  "idle ones included)", flush=True)
+        print(f"  load average {r['load']:.1f} on {os.cpu_count()} CPUs", flush=True)
+        return 0
     lat = bench_latency(n_lat)
     print(f"latency (trivial job, embedded, {lat['n']} sequential): median {lat['median_ms']:.0f} ms, "
           f"p95 {lat['p95_ms']:.0f} ms, max {lat['max_ms']:.0f} ms", flush=True)
