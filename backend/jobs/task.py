@@ -9,6 +9,7 @@ task that was superseded (re-dispatched, interrupted) writes nothing.
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
 import threading
@@ -58,7 +59,9 @@ class _Monitor:
         self.lost = False
         self._stop = threading.Event()
         self._event = _event(f"cancel-{job_id}")
-        self._event_checked = 0.0
+        # the claim has just read the cancel flag: the first look at the Event (a round trip
+        # to the scheduler) can wait its 0.5 s like every later one, off the job's start
+        self._event_checked = time.monotonic()
         self._thread = threading.Thread(target=self._loop, daemon=True, name=f"heartbeat-{job_id}")
         self._thread.start()
 
@@ -169,13 +172,33 @@ def clean_temp_files(res_dir: Path) -> int:
     return n
 
 
+@functools.lru_cache(maxsize=8)
+def _store(env_url: Optional[str], data_dir: str) -> Store:
+    """The store of this worker process (one per database, kept for the next jobs)."""
+    from ..core.settings import Settings
+    return Store(Settings(data_dir=data_dir).database_url, create=False)
+
+
+def worker_store(data_dir: str) -> Store:
+    """The database this worker opens, from its own settings: ``TRACKVIB_DB_URL`` in its
+    environment (embedded mode: set by the API on the LocalCluster's nannies; scale-out: the
+    worker's container), else the SQLite file in the jobs' data dir. The URL (it may carry
+    a password) never travels in a task's arguments, which the Dask scheduler holds."""
+    return _store(os.environ.get("TRACKVIB_DB_URL"), data_dir)
+
+
 def execute_job(job_id: str, key: str, cfg: dict, max_attempts: int = 3) -> str:
-    """Run job ``job_id`` under engine key ``key``; returns the final state (or 'skipped')."""
+    """Run job ``job_id`` under engine key ``key``; returns the final state (or 'skipped').
+
+    ``cfg`` is :meth:`Settings.worker_config`: plain and free of secrets."""
     from solvers import run as srun
     srun.load_plugins(cfg.get("modules", []))  # before the scenario is read: a plug-in adds its kind
-    store = Store(cfg["db_url"], create=False)
+    store = worker_store(cfg["data_dir"])
     job = store.claim(job_id, key, _worker_address(), os.getpid(), max_attempts)
     if job is None:
+        if store.get(job_id, light=True) is None:  # not superseded: this is another database
+            raise RuntimeError(f"job {job_id} is not in this worker's database "
+                               f"({_masked(store.url)}): give the worker the API's TRACKVIB_DB_URL")
         return "skipped"
     mon = _Monitor(store, job_id, key, float(cfg.get("heartbeat_interval", 1.0)))
     data_dir = Path(cfg["data_dir"])
@@ -230,6 +253,15 @@ def _execute(store: Store, job, job_id: str, key: str, cfg: dict, mon: _Monitor,
     result.save(res_dir)
     ok = store.finish(job_id, key, "succeeded", "done", metrics=dict(result.metrics), result_dir=rel)
     return "succeeded" if ok else "skipped"
+
+
+def _masked(url: str) -> str:
+    """``url`` without its password (for messages)."""
+    from sqlalchemy.engine import make_url
+    try:
+        return make_url(url).render_as_string(hide_password=True)
+    except Exception:
+        return url.split("://", 1)[0] + "://..."
 
 
 def _jsonable(x):
