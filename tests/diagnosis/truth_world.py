@@ -283,7 +283,7 @@ def simulate_passage(scn: Scenario, hidden: Hidden, reported_speed: float, seed:
                                   "sleeper_displacement": disp[::SUB][i0:]}
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=False)  # not cached: the tests import this module under two names (truth_world, tests.diagnosis.truth_world) and a cached kernel rebuilds its environment by the name it was compiled under
 def _integrate(Xw_all, r_all, Xa, norm, kn, Phi_s, twozo, om2, dt, C_H,
                q, qd, us, usd, ub, ubd, u1, u1d, u2, u2d, u3, u3d,
                k_p, c_p, kbal, cbal, gap, voidless, m_s, k2, c2, k3, c3, m1w, m2, m3, G,
