@@ -20,7 +20,9 @@ both workers instead of queueing on one (tests sharing a cached run name a commo
 Order: xdist hands out whole groups in queue order, by default sorted by their number of tests,
 which put one-test groups of 5-15 min (the README diagnosis, a CLI diagnosis, server restarts)
 last, so one worker ran them alone at the end. Instead the long groups go first (longest
-processing time first): the browser group, then every group holding a ``slow`` test, then the
+processing time first): a module that sets ``XDIST_FIRST = True`` (the single longest tests: the
+README diagnosis at 6.9/8.3 m/s, 465 s at load 10, was collected late and ran alone at the end),
+then the browser group, then every group holding a ``slow`` test, then the
 rest, each in collection order (``pytest_configure`` turns xdist's reorder off; the tests of a
 group keep their order).
 
@@ -67,6 +69,7 @@ def pytest_collection_modifyitems(config, items):
     rank: dict[str, int] = {}
     for item in items:
         g = _group(item)
-        r = 0 if g == "e2e" else 1 if item.get_closest_marker("slow") else 2
+        first = getattr(getattr(item, "module", None), "XDIST_FIRST", False)
+        r = -1 if first else 0 if g == "e2e" else 1 if item.get_closest_marker("slow") else 2
         rank[g] = min(rank.get(g, 2), r)
     items.sort(key=lambda item: rank[_group(item)])   # stable: a group's tests keep their order

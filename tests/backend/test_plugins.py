@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from backend.client import metric_values
+
 ROOT = Path(__file__).resolve().parents[2]
 PLUGIN = "tests.plugin_sdof"
 KIND = "sdof_step"
@@ -175,9 +177,11 @@ def test_the_service_validates_runs_and_lists_the_plugin(service):
             break
     assert j["state"] == "succeeded", j
     assert j["kind"] == KIND
+    mv = metric_values(j["metrics"])   # the service answers with typed metrics (name, unit, value)
+    assert {(m["name"], m["unit"]) for m in j["metrics"]} >= {("dynamic_amplification", "-"), ("peak_time", "s")}
     amp = 1 + math.exp(-zeta * math.pi / math.sqrt(1 - zeta ** 2))
-    assert j["metrics"]["dynamic_amplification [-]"] == pytest.approx(amp, rel=1e-12)
-    assert j["metrics"]["peak_displacement [m]"] == pytest.approx(F0 / k * amp, rel=1e-12)
+    assert mv["dynamic_amplification [-]"] == pytest.approx(amp, rel=1e-12)
+    assert mv["peak_displacement [m]"] == pytest.approx(F0 / k * amp, rel=1e-12)
     sol = _ode(m, k, zeta, F0, 0.2)
     x = c.get(f"/api/v1/jobs/{jid}/series/x", params={"max_points": 10000}, headers=H).json()
     assert x["unit"] == "m" and x["axis_unit"] == "s" and not x["decimated"] and x["n_total"] == 4001
@@ -185,8 +189,8 @@ def test_the_service_validates_runs_and_lists_the_plugin(service):
     # the metric catalogue of the service lists it
     rows = c.get("/api/v1/metrics", params={"kind": KIND}, headers=H).json()
     assert {r["metric"] for r in rows} == {p for p, _ in sys.modules[PLUGIN].METRICS}
-    tp = j["metrics"]["peak_time [s]"]
-    assert float(sol(tp)[0]) == pytest.approx(j["metrics"]["peak_displacement [m]"], rel=1e-9)
+    tp = mv["peak_time [s]"]
+    assert float(sol(tp)[0]) == pytest.approx(mv["peak_displacement [m]"], rel=1e-9)
 
 
 def _cli(args, env_extra, cwd):

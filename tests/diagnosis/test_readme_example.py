@@ -14,6 +14,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
+#: the longest single test of the suite: handed to a worker first (tests/conftest.py)
+XDIST_FIRST = True
 
 
 def _readme_command() -> list[str]:
