@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy import signal
 
 from solvers.diagnosis.context import MAX_IMPLAUSIBLE_SHARE, expected_power, fit_roughness, plausible_roughness_db
 
@@ -176,8 +177,8 @@ def clipping_reasons(passages) -> list[str]:
 #: 30 Hz, and what a passing train leaves there is the quasi-static deflection of the rail and
 #: sleeper, whose acceleration is of order w·(2π f)² (1 mm at 2 Hz: 0.16 m/s²). On the
 #: records this was checked on (world 1, the README example, world-2 tuning cases without
-#: drift) that content is 0.1–9 % of the in-band RMS (t-drift-0: 1.7 and 2.1). A channel whose content there, after the
-#: mean and a straight line are removed (a DC-coupled sensor's gravity, a linear thermal
+#: drift) that content is 0.1–9 % of the in-band RMS (t-drift-0: 1.7 and 2.1). A channel
+#: whose content there, after the mean and a straight line are removed (a DC-coupled sensor's gravity, a linear thermal
 #: zero shift: both harmless to the band analysis), exceeds WANDER_RATIO of its in-band RMS
 #: carries a signal that is not the track's; the verdict says so (docs/diagnosis.md "Verdict").
 WANDER_FC_HZ = 5.0
@@ -187,7 +188,6 @@ WANDER_RATIO = 0.3
 def baseline_wander(x, fs: float, f_min: float, f_max: float) -> dict | None:
     """{'ratio', 'fc_hz', 'low_rms', 'band_rms'} when ``x`` (sampled at ``fs``) wanders (see
     WANDER_*), else None; None also when the record is too short to tell (< 2 periods of fc)."""
-    from scipy import signal
     fc = min(WANDER_FC_HZ, f_min / 4.0)
     a = np.asarray(x, float)
     if a.size / fs < 2.0 / fc or a.size < 64:
@@ -214,6 +214,6 @@ def wander_reasons(passages, f_min: float, f_max: float) -> list[str]:
             if w:
                 out.append(f"passages[{i}] channel {r.channel!r}: the baseline wanders: below {w['fc_hz']:g} Hz "
                            f"the record holds {w['low_rms']:.3g} {r.unit} RMS, {w['ratio']:.2f} times its "
-                           f"{f_min:g}–{f_max:g} Hz content (a track's response there is a few per cent): "
+                           f"{f_min:g}–{f_max:g} Hz content (on records without drift it measured 0.1–9 % of that content): "
                            "the recording chain's zero drifts, so the record is not only what the sensor saw")
     return out

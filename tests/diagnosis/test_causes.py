@@ -127,7 +127,7 @@ def test_a_clipped_channel_is_named_and_makes_the_verdict_unexplained():
 
 def test_baseline_wander_makes_the_verdict_unexplained():
     """A drifting zero of the recording chain puts below f_min/4 a signal that no track makes (a
-    track's quasi-static response there is a few per cent of its in-band content); the verdict
+    track's quasi-static response there measured 0.1–9 % of its in-band content); the verdict
     must say so (issue 10: effects outside the catalogue give 'unexplained'). A DC offset
     (gravity on a DC-coupled sensor), a straight-line zero shift and the README example's own
     records do not wander."""
