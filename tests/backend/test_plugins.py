@@ -216,6 +216,12 @@ def test_trackvib_metrics_lists_a_plugin_from_the_setting_or_an_entry_point(tmp_
     assert r.returncode == 0, r.stderr
     rows = json.loads(r.stdout)
     assert {x["metric"] for x in rows if x["kind"] == KIND} >= {"peak_time [s]", "dynamic_amplification [-]"}
+    # the "module:function" form: the module is imported, then the function called (here only the
+    # call registers the kind, so a loader that skipped it would leave the kind unknown)
+    (dist / "entry_points.txt").write_text(f"[trackvib.analyses]\n{KIND} = tests.plugin_setup:setup\n")
+    r = _cli(["metrics", KIND], {"PYTHONPATH": os.pathsep.join([str(tmp_path / "site"), py])}, tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "peak_displacement [m]" in r.stdout
     # a plug-in that cannot be imported stops the command, naming it
     (dist / "entry_points.txt").write_text(f"[trackvib.analyses]\n{KIND} = tests.no_such_plugin\n")
     r = _cli(["metrics"], {"PYTHONPATH": os.pathsep.join([str(tmp_path / "site"), py])}, tmp_path)
