@@ -160,7 +160,7 @@ class TrackVibClient:
         if r.status_code >= 400:
             try:
                 detail = r.json().get("detail", r.text)
-            except Exception:
+            except (ValueError, AttributeError):  # not JSON (a proxy's HTML page), or JSON but not an object
                 detail = r.text
             err = ServiceError(r.status_code, detail)
             err.retry_after = r.headers.get("retry-after")

@@ -111,6 +111,8 @@ def cmd_users_list(args) -> int:
 def cmd_jobs(args) -> int:
     rows = []
     if args.server:
+        import httpx
+
         from backend.client import ServiceError, TrackVibClient
         try:
             with TrackVibClient(args.server, _key(args)) as c:
@@ -118,7 +120,7 @@ def cmd_jobs(args) -> int:
         except ServiceError as exc:
             print(f"trackvib: error: {exc}", file=sys.stderr)
             return 2
-        except Exception as exc:
+        except (httpx.HTTPError, OSError, ValueError, KeyError, TypeError) as exc:  # connection, TLS, timeout; an answer not of a TrackVib server
             print(f"trackvib: error: cannot reach {args.server}: {exc}", file=sys.stderr)
             return 3
     else:

@@ -29,7 +29,7 @@ async def health(request: Request, store: Store = Depends(get_store)) -> Health:
     detail, ok = "", True
     try:
         queued, running = await asyncio.to_thread(lambda: (store.count(["queued"]), store.count(["running"])))
-    except Exception as exc:
+    except Exception as exc:  # any database failure is the health answer's subject, not an error of it
         queued = running = 0
         ok, detail = False, f"database: {type(exc).__name__}: {exc}"
     eng = st.engine
