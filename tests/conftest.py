@@ -73,3 +73,27 @@ def pytest_collection_modifyitems(config, items):
         r = -1 if first else 0 if g == "e2e" else 1 if item.get_closest_marker("slow") else 2
         rank[g] = min(rank.get(g, 2), r)
     items.sort(key=lambda item: rank[_group(item)])   # stable: a group's tests keep their order
+
+
+# ----------------------------------------------------------------- timeline (suite-time work)
+# TRACKVIB_TEST_TIMELINE=FILE appends one JSON line per test: worker, node id, start and end
+# (wall clock, s) and the worker's own CPU seconds over the test (children not included: servers
+# and browsers run in other processes). It shows where a worker waits and which group ends last.
+import json as _json  # noqa: E402
+import os as _os  # noqa: E402
+import time as _time  # noqa: E402
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    path = _os.environ.get("TRACKVIB_TEST_TIMELINE")
+    if not path:
+        yield
+        return
+    t0, c0 = _time.time(), _time.process_time()
+    yield
+    row = {"worker": _os.environ.get("PYTEST_XDIST_WORKER", "main"), "test": item.nodeid,
+           "group": _group(item) if item.get_closest_marker("xdist_group") else "",
+           "start": t0, "end": _time.time(), "cpu": _time.process_time() - c0}
+    with open(path, "a") as f:
+        f.write(_json.dumps(row) + "\n")
