@@ -26,6 +26,7 @@ from backend.cli_core import (
     format_validation_error,
     load_plugins,
     load_scenario,
+    print_diagnosis,
     write_outputs,
 )
 
@@ -66,6 +67,8 @@ def cmd_run(args) -> int:
     print(f"{sc.name}: {result.kind} in {dt:.2f} s → {out}/")
     for k, v in list(result.metrics.items())[:40]:
         print(f"  {k:<48} {v:.6g}")
+    if result.diagnosis is not None:
+        print_diagnosis(result.diagnosis)
     for w in result.warnings:
         print(f"  warning: {w}")
     if not args.quiet:

@@ -133,3 +133,25 @@ def _progress_printer(quiet: bool):
             print(f"  {100 * f:5.1f} %  {msg}", file=sys.stderr)
             last[0] = now
     return cb
+
+
+def print_diagnosis(d, warns=(), n_findings: int = 6) -> None:
+    """The typed diagnosis report (:class:`solvers.diagnosis_report.DiagnosisReport`) in a few
+    lines: verdict and headline, its reasons, the causes, the first candidates with their
+    fitted parameters (units from the names) and validated gains, the warnings."""
+    if d is None:
+        print("  no diagnosis report in this result")
+        return
+    print(f"  verdict: {d.verdict} — {d.headline}")
+    for why in d.verdict_reasons:
+        print(f"    because {why}")
+    print(f"  cause(s): {', '.join(d.causes)}")
+    for row in d.findings[:n_findings]:
+        state = f"FAILED ({row.failure})" if row.failed else f"claimed={row.claimed}"
+        gain = "–" if row.gain_pct is None else f"{row.gain_pct:.1f}"
+        params = ", ".join(f"{p.name} = {p.value:.4g}" if isinstance(p.value, float) else f"{p.name} = {p.value}"
+                           for p in row.parameter_table)
+        print(f"  {row.cause:<22} {state}  validated gain {gain} % (threshold {row.min_gain_pct:g} %)"
+              + (f"  [{params}]" if params else ""))
+    for w in warns:
+        print(f"  warning: {w}")

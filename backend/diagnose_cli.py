@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from backend.cli_core import UserError, _progress_printer, load_scenario, write_outputs
+from backend.cli_core import UserError, _progress_printer, load_scenario, print_diagnosis, write_outputs
 
 
 def _read(path: str, unit: str | None, mapping: dict | None = None):
@@ -66,21 +66,10 @@ def cmd_diagnose(args) -> int:
         raise UserError(str(exc)) from None
     out = Path(args.out)
     write_outputs(result, out)
-    causes = result.info.get("causes", [])
     print(f"diagnosis in {time.perf_counter() - t0:.1f} s → {out}/")
-    print(f"  verdict: {result.info.get('verdict', '?')} — {result.info.get('headline', '')}")
-    for why in result.info.get("verdict_reasons", []):
-        print(f"    because {why}")
-    print(f"  cause(s): {', '.join(causes) if causes else 'none'}")
-    for row in result.info.get("findings", [])[:6]:
-        gain = row.get("gain_pct")
-        state = "FAILED (" + row.get("failure", "") + ")" if row.get("failed") else f"claimed={row.get('claimed')}"
-        print(f"  {row.get('cause', '?'):<22} {state}  validated gain "
-              f"{gain if gain is None else round(gain, 1)} %")
-    for w in result.warnings:
-        print(f"  warning: {w}")
-    if "extended_scenario" in result.info:
-        (out / "extended_scenario.json").write_text(json.dumps(result.info["extended_scenario"], indent=1))
+    print_diagnosis(result.diagnosis, result.warnings)
+    if result.diagnosis is not None:
+        (out / "extended_scenario.json").write_text(json.dumps(result.diagnosis.extended_scenario, indent=1))
         print(f"  extended scenario: {out / 'extended_scenario.json'}")
     return 0
 

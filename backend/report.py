@@ -8,6 +8,7 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
+from solvers.diagnosis_report import MISFIT_UNITS, DiagnosisReport
 from solvers.results import Result
 from solvers.signals.display import decimate_minmax
 
@@ -153,6 +154,47 @@ def _table(rows: list[dict]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
+def _num(v, fmt: str = ".4g") -> str:
+    return "–" if v is None else (format(v, fmt) if isinstance(v, float) else html.escape(str(v)))
+
+
+def _diagnosis_html(d: DiagnosisReport) -> str:
+    """The typed diagnosis report: verdict and headline, its reasons, each claimed cause with
+    its parameters (unit, 1-sigma), every candidate with its validated gain, what remains."""
+    out = [f"<h2>Diagnosis: {html.escape(d.verdict)}</h2>", f"<p><b>{html.escape(d.headline)}</b></p>"]
+    if d.verdict_reasons:
+        out.append("<ul>" + "".join(f"<li>{html.escape(r)}</li>" for r in d.verdict_reasons) + "</ul>")
+    for f in d.accepted:
+        before, after = f.misfit("validation", f.metric, "before"), f.misfit("validation", f.metric, "after")
+        out.append(f"<h3>Cause: {html.escape(f.cause)}</h3><p>validated gain {_num(f.gain_pct, '.1f')} % on the "
+                   f"{html.escape(f.metric)} misfit [{MISFIT_UNITS[f.metric]}] of the validation data "
+                   f"({_num(before, '.3g')} → {_num(after, '.3g')}; threshold {f.min_gain_pct:g} %)"
+                   + (f"; per run: {html.escape(f.nuisance)}" if f.nuisance else "") + "</p>")
+        out.append(_table([{"parameter": p.name, "value": p.value, "unit": p.unit or "?", "1-sigma": "–" if p.uncertainty is None else p.uncertainty}
+                           for p in f.parameter_table]))
+        if f.uncertainty_note:
+            out.append(f"<p><small>{html.escape(f.uncertainty_note)}</small></p>")
+    rows = []
+    for f in d.findings:
+        why = ("fit failed: " + f.failure) if f.failed else ("claimed" if f.claimed else
+               (f"gain below {f.min_gain_pct:g} %" if f.gain_pct is not None and f.gain_pct < f.min_gain_pct
+                else ("effect too small" + (f" (needs {f.effect_test})" if f.effect_test else "") if not f.effect_significant else "not claimed")))
+        rows.append({"rank": f.rank if f.rank is not None else "–", "cause": f.cause, "misfit": f"{f.metric} [{MISFIT_UNITS[f.metric]}]",
+                     "validated gain [%]": "–" if f.gain_pct is None else f.gain_pct, "threshold [%]": f.min_gain_pct,
+                     "combined gain [%]": "–" if f.combined_gain_pct is None else f.combined_gain_pct,
+                     "parameters": ", ".join(f"{p.name} = {_num(p.value)}" for p in f.parameter_table), "outcome": why})
+    if rows:
+        out.append("<h3>Every candidate (first round)</h3>" + _table(rows))
+    u = d.unexplained_residual
+    if u is not None:
+        out.append(f"<p>Unexplained events: {u.n_events}" + (f" ({html.escape(u.note)})" if u.note else "") + ".</p>")
+    if d.split:
+        out.append(f"<p>How the gain is measured: {html.escape(d.split)}.</p>")
+    if d.summary:
+        out.append(f"<p><small>{html.escape(d.summary)}</small></p>")
+    return "".join(out)
+
+
 def render_html(result: Result, title: str | None = None) -> str:
     """A single HTML file with every plot, the metrics, tables and provenance."""
     figs = figures(result)
@@ -180,6 +222,7 @@ th{{background:#f1f4f8}}pre{{background:#f6f6f6;padding:.6em;font-size:12px;over
 <body><h1>{html.escape(title)}</h1><p>Analysis: <b>{html.escape(result.kind)}</b>.
 Values in SI units; levels in dB state their reference.</p>
 {('<h2>Warnings</h2><ul>' + warn + '</ul>') if warn else ''}
+{_diagnosis_html(result.diagnosis) if result.diagnosis is not None else ''}
 {''.join(parts)}
 <h2>Metrics</h2>{metrics}{tables}
 <h2>Provenance</h2>{prov}</body></html>"""

@@ -10,6 +10,7 @@ import functools
 import json
 import os
 import tempfile
+import warnings
 from collections.abc import Iterator, Mapping, MutableMapping
 from datetime import datetime, timezone
 from pathlib import Path
@@ -19,6 +20,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, RootModel, computed_field, model_validator
 
 import solvers
+from solvers.diagnosis_report import DiagnosisReport
 from solvers.timeseries import ProcessingStep  # the one definition; re-exported here for the analyses
 
 
@@ -244,10 +246,28 @@ class Result(BaseModel):
     metrics: Metrics = Field(default_factory=Metrics, description="Scalar results, each with its name, unit and value; keyed in Python by 'name [unit]', e.g. 'sleeper.max_peak [m/s^2]' (manifests that stored {'name [unit]': value} are read and converted) [-]")
     tables: dict[str, list[dict[str, Any]]] = Field(default_factory=dict, description="Tables by name, each a list of rows (column key → cell), e.g. the calibration criteria; typed by table_list() [-]")
     series: list[SeriesMeta] = Field(default_factory=list, description="Descriptions of the arrays [-]")
-    info: dict[str, Any] = Field(default_factory=dict, description="Other JSON-able results (findings, evidence) [-]")
+    info: dict[str, Any] = Field(default_factory=dict, description="Other JSON-able results of the analysis, free-form per kind (e.g. the hammer fit's details); a diagnosis also copies its report's keys here, deprecated: read 'diagnosis' (the copy goes in 0.2; docs/ci.md) [-]")
+    diagnosis: Optional[DiagnosisReport] = Field(None, description="The typed report of a diagnosis (kind 'diagnose'): verdict, causes, findings with parameters, misfits and gains, evidence, unexplained residual, extended scenario; null for other kinds [-]")
     warnings: list[str] = Field(default_factory=list, description="Warnings raised during the run [-]")
     provenance: Provenance
     arrays: dict[str, np.ndarray] = Field(default_factory=dict, exclude=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _stored_diagnosis(cls, data: Any) -> Any:
+        """A diagnosis stored before its report was typed (the report's keys only in ``info``)
+        gets its report from there; one that cannot be read so keeps ``info`` alone (the
+        browser and the CLI fall back to it) and loads all the same."""
+        if (isinstance(data, Mapping) and data.get("kind") == "diagnose" and data.get("diagnosis") is None
+                and isinstance(data.get("info"), Mapping) and ("causes" in data["info"] or "findings" in data["info"])):
+            try:
+                report = DiagnosisReport.from_info(dict(data["info"]))
+            except ValueError as exc:  # pydantic's ValidationError is a ValueError
+                warnings.warn(f"result manifest: the diagnosis in 'info' does not read as a report ({exc.__class__.__name__}: "
+                              f"{str(exc).splitlines()[0]}); 'diagnosis' stays empty", stacklevel=2)
+            else:
+                data = {**data, "diagnosis": report}
+        return data
 
     def add(self, name: str, values, *, quantity: str, unit: str, axis: str | None = None,
             label: str = "", group: str = "") -> None:

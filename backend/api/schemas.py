@@ -7,6 +7,7 @@ from typing import Annotated, Any, Literal, Optional
 from pydantic import BaseModel, Field, model_validator
 
 from solvers.config import Scenario
+from solvers.diagnosis_report import DiagnosisReport
 from solvers.results import Metric, Metrics, Provenance, Result, SeriesMeta, Table
 
 from ..jobs.models import Job, Measurement
@@ -123,7 +124,8 @@ class ResultOut(BaseModel):
     metrics: list[Metric] = Field(default_factory=list, description="Scalar results, each with name, unit, value and key 'name [unit]' [-]")
     tables: list[Table] = Field(default_factory=list, description="Tables, each with its columns (key, name, unit) and rows [-]")
     series: list[SeriesInfo] = Field(default_factory=list, description="Arrays available at /series/{name} [-]")
-    info: dict[str, Any] = Field(default_factory=dict, description="Other results: the analysis' findings and evidence (free-form JSON, per analysis kind) [-]")
+    info: dict[str, Any] = Field(default_factory=dict, description="Other results of the analysis, free-form JSON per kind; for a diagnosis a deprecated copy of the report's keys (read 'diagnosis'; the copy goes in 0.2) [-]")
+    diagnosis: Optional[DiagnosisReport] = Field(None, description="The typed diagnosis report (kind 'diagnose'; also for results stored before it was typed): verdict, causes, findings, evidence, unexplained residual, extended scenario; null for other kinds [-]")
     warnings: list[str] = Field(default_factory=list, description="Warnings of the run [-]")
     provenance: Provenance = Field(..., description="Model, version, scenario and inputs hashes, processing steps [-]")
     scenario: dict[str, Any] = Field(default_factory=dict, description="The scenario as run [-]")
@@ -134,6 +136,7 @@ class ResultOut(BaseModel):
         return cls(job_id=job_id, kind=r.kind, metrics=metric_list(r.metrics, r.kind),
                    tables=[Table.of(t.name, clean(t.rows)) for t in r.table_list()], series=series,
                    info=clean(r.info), warnings=r.warnings,
+                   diagnosis=None if r.diagnosis is None else DiagnosisReport.model_validate(clean(r.diagnosis.model_dump(mode="json"))),
                    provenance=Provenance.model_validate(clean(r.provenance.model_dump(mode="json"))), scenario=clean(r.scenario))
 
 

@@ -10,6 +10,7 @@ from solvers.config import Scenario
 from solvers.diagnosis import core
 from solvers.diagnosis.inputs import NONE, UNEXPLAINED, DiagnosisInput, DiagnosisOptions, MeasuredPassage
 from solvers.diagnosis.verdict import clipping_reasons, wander_reasons
+from solvers.diagnosis_report import DiagnosisReport
 from solvers.results import ProcessingStep, Provenance, Result
 
 MODEL = ("TrackVib diagnosis (issue 6): moving-receptance surrogate of the passage, evidence per "
@@ -156,7 +157,7 @@ def _finish(inp: DiagnosisInput, rep: dict) -> Result:
         metrics[f"finding{i}.gain [%]"] = row["gain_pct"]
     metrics["diagnosis.time [s]"] = rep["timing"]["total_s"]
     ext_scn = core.extended_scenario(inp.nominal, accepted)
-    res.info.update({
+    report = {
         "causes": ranked_causes,
         "top_cause": ranked_causes[0],
         "verdict": verdict,
@@ -171,7 +172,12 @@ def _finish(inp: DiagnosisInput, rep: dict) -> Result:
         "extended_scenario": ext_scn.model_dump(mode="json"),
         "timing": rep["timing"],
         "summary": _summary(accepted, rep),
-    })
+    }
+    # the typed report (solvers.diagnosis_report), validated here so that a key the diagnosis
+    # writes and the schema does not declare fails at once; its JSON names are the keys below,
+    # which stay in info as a deprecated copy for one release (docs/ci.md "Result format")
+    res.diagnosis = DiagnosisReport.model_validate(report)
+    res.info.update(report)
     res.metrics.update({k: float(v) for k, v in metrics.items() if v is not None})
     res.tables.update(tables)
     res.warnings.extend(warns)
@@ -219,7 +225,7 @@ def diagnose(nominal: Scenario, passages, progress=None, options=None) -> Result
     passages : list of MeasuredPassage or dict
         Each ``{records: [TimeSeries], reported_speed [m/s], first_axle_time [s] or None,
         rail_profile or None}``. Two or more passages: fit on the first, validate on the
-        second; one passage: split in time (see ``info['split']``).
+        second; one passage: split in time (see ``result.diagnosis.split``).
     progress : callable(fraction, message), optional
         Progress callback; may raise to cancel.
     options : DiagnosisOptions or dict, optional
@@ -227,11 +233,12 @@ def diagnose(nominal: Scenario, passages, progress=None, options=None) -> Result
     Returns
     -------
     Result
-        ``info['causes']`` (ranked claimed causes, or ``['none']``), ``info['findings']`` (every
-        candidate with parameters, misfits before/after on calibration and validation data,
-        gain [%]), ``info['evidence']``, ``info['unexplained_residual']``,
-        ``info['extended_scenario']``; metrics and tables of the baseline and extended
-        comparison; arrays in group 'diagnosis'.
+        ``result.diagnosis`` (:class:`~solvers.diagnosis_report.DiagnosisReport`): ``verdict``,
+        ``causes`` (ranked claimed causes, or ``['none']``/``['unexplained']``), ``findings``
+        (every candidate with parameters, misfits before/after on calibration and validation
+        data, gain [%], uncertainty), ``evidence``, ``unexplained_residual``,
+        ``extended_scenario``; metrics and tables of the baseline and extended comparison;
+        arrays in group 'diagnosis'. ``info`` holds a deprecated copy of the report's keys.
     """
     inp = _input(nominal, passages, options)
     rep = core.diagnose_input(inp, progress)

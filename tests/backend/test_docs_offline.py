@@ -115,3 +115,26 @@ def test_series_info_is_the_solvers_series_meta():
     from backend.api.schemas import SeriesInfo
     from solvers.results import SeriesMeta
     assert issubclass(SeriesInfo, SeriesMeta) and set(SeriesInfo.model_fields) == set(SeriesMeta.model_fields) | {"length"}
+
+
+def test_openapi_result_carries_the_typed_diagnosis_report(client):
+    """Issues 10 and 17: the diagnosis' findings are typed in the result's OpenAPI (verdict,
+    findings with parameters, units and misfits, unexplained residual), not a free dict."""
+    doc = client.get("/openapi.json").json()
+    ok = doc["paths"]["/api/v1/jobs/{job_id}/result"]["get"]["responses"]["200"]["content"]["application/json"]["schema"]
+    props = _resolve(doc, ok)["properties"]
+    ref = next(s for s in props["diagnosis"]["anyOf"] if "$ref" in s)
+    rep = _resolve(doc, ref)
+    assert {"verdict", "causes", "top_cause"} <= set(rep["required"])
+    assert set(rep["properties"]["verdict"]["enum"]) == {"explained", "none", "unexplained"}
+    finding = _resolve(doc, rep["properties"]["findings"]["items"])
+    fp = finding["properties"]
+    assert {"wheel_flat", "rail_joint", "speed_error"} <= set(fp["cause"]["enum"])
+    assert fp["parameters"]["type"] == "object" and "additionalProperties" in fp["parameters"]  # a free name → value mapping
+    assert "[%]" in fp["gain_pct"]["description"] and "[dB]" in fp["validation_spectrum_after"]["description"]
+    assert "[-]" in fp["validation_time_before"]["description"]
+    par = _resolve(doc, fp["parameter_table"]["items"])
+    assert {"name", "value", "unit", "uncertainty"} <= set(par["properties"])
+    un = _resolve(doc, next(s for s in rep["properties"]["unexplained_residual"]["anyOf"] if "$ref" in s))
+    assert {"reasons", "unexplained", "chain_faults", "per_data_set"} <= set(un["properties"])
+    assert "deprecated copy" in props["info"]["description"]

@@ -36,8 +36,13 @@ def test_diagnose_from_files_names_the_flat(site, capsys):
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "cause(s): wheel_flat" in printed
+    assert "length_m = " in printed  # the fitted parameters, from the typed report
     manifest = json.loads((out / "result.json").read_text())
-    assert manifest["info"]["causes"][0] == "wheel_flat"
+    from solvers.diagnosis_report import DiagnosisReport
+    report = DiagnosisReport.model_validate(manifest["diagnosis"])  # the typed report, as stored
+    assert report.causes[0] == "wheel_flat" and report.accepted[0].cause == "wheel_flat"
+    assert {p.name: p.unit for p in report.accepted[0].parameter_table}["length_m"] == "m"
+    assert manifest["info"]["causes"][0] == "wheel_flat"  # the deprecated copy, for old clients
     assert (out / "report.html").stat().st_size > 10_000
     assert json.loads((out / "extended_scenario.json").read_text())["defects"]["wheel_flats"]
 

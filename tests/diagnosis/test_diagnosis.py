@@ -309,3 +309,17 @@ def test_a_candidate_whose_fit_fails_is_reported_and_the_rest_goes_on(monkeypatc
     assert rows["corrugation"]["claimed"] is False and rows["corrugation"]["gain_pct"] is None
     assert not rows["speed_error"].get("failed") and rows["speed_error"]["gain_pct"] is not None
     assert res.info["verdict"] in ("none", "explained", "unexplained")
+    # the typed report (issue 10 item 5): the failed row is a Finding too, and the report
+    # survives the manifest's JSON; info holds the same keys (deprecated copy, docs/ci.md)
+    from solvers.diagnosis_report import DiagnosisReport
+    from solvers.results import Result
+    d = res.diagnosis
+    assert isinstance(d, DiagnosisReport) and d.verdict == res.info["verdict"]
+    typed = {f.cause: f for f in d.findings}
+    assert typed["corrugation"].failed and typed["corrugation"].gain_pct is None and typed["corrugation"].parameters == {}
+    se = typed["speed_error"]
+    assert se.metric == "envelope" and se.gain_pct == rows["speed_error"]["gain_pct"]
+    assert se.misfit("validation", "envelope", "before") == rows["speed_error"]["validation_envelope_before"]
+    assert {p.name: p.unit for p in se.parameter_table} == {"speed_factor": "-", "true_speed_m_s": "m/s"}
+    assert Result.model_validate_json(res.model_dump_json()).diagnosis == d
+    assert set(res.info) >= set(DiagnosisReport.model_fields)

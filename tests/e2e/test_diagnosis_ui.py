@@ -162,8 +162,9 @@ def test_diagnosis_from_uploads_names_the_flat_and_shows_the_gain(page, service,
     job_id = page.url.rsplit("/", 1)[-1]
     res = service.api("GET", f"/jobs/{job_id}/result").json()
     assert res["kind"] == "diagnose"
-    acc = res["info"]["accepted"]
-    assert [a["cause"] for a in acc] == ["wheel_flat"], res["info"]["summary"]
+    acc = res["diagnosis"]["accepted"]  # the typed report (solvers/diagnosis_report.py)
+    assert [a["cause"] for a in acc] == ["wheel_flat"], res["diagnosis"]["summary"]
+    assert [(a["cause"], a["gain_pct"]) for a in res["info"]["accepted"]] == [(a["cause"], a["gain_pct"]) for a in acc]  # deprecated copy
     flat = acc[0]
 
     # ---- what a person sees first: the cause in words, its parameters, the validated gain
@@ -194,7 +195,7 @@ def test_diagnosis_from_uploads_names_the_flat_and_shows_the_gain(page, service,
         assert a < b and r["cells"][4].startswith("−"), r  # the extended model is closer on both passages
     assert "validated on passage 1" in page.inner_text("#diag-split")
     assert page.inner_text("#diag-unexplained").startswith("Unexplained events: none")
-    assert head.get_attribute("data-verdict") == res["info"]["verdict"] == "explained"
+    assert head.get_attribute("data-verdict") == res["diagnosis"]["verdict"] == "explained"
 
     # ---- the evidence plots, drawn with data
     figs = _diagnosis_figures(page)
@@ -208,7 +209,7 @@ def test_diagnosis_from_uploads_names_the_flat_and_shows_the_gain(page, service,
     assert any("Residual" in f["title"] and sum(t["points"] for t in f["traces"]) > 1000 for f in figs)
     bars = next(f for f in figs if f["title"].startswith("Validated gain per candidate cause"))
     cats = [y.split(" <span")[0] for y in bars["traces"][0]["y"]]
-    assert set(cats) == {f["cause"] for f in res["info"]["findings"]} and len(cats) == 9
+    assert set(cats) == {f["cause"] for f in res["diagnosis"]["findings"]} and len(cats) == 9
     claimed = {c for c, col in zip(cats, bars["traces"][0]["colours"]) if col == "#D55E00"}
     assert claimed == {"wheel_flat"}
     verdicts = dict(zip(cats, bars["annotations"]))  # one verdict per bar, in the same order
@@ -243,6 +244,19 @@ def test_diagnosis_from_uploads_names_the_flat_and_shows_the_gain(page, service,
     html = Path(d.value.path()).read_text(encoding="utf-8")
     card = html.split('id="diagnosis-headline"', 1)[1].split("<h2>Provenance</h2>", 1)[0]
     assert "Wheel flat" in card and f"{flat['gain_pct']:.1f} % better" in card and "<button" not in card
+
+    # ---- a result as an older service serves it (the report only in info): shown the same
+    def legacy(route):
+        body = route.fetch().json()
+        body.pop("diagnosis")
+        route.fulfill(status=200, content_type="application/json", body=json.dumps(body))
+    seen_now = (page.inner_text("#diag-cause"), page.inner_text("#diagnosis-headline .diag-params"), page.inner_text("#diag-gain"))
+    page.route(f"**/api/v1/jobs/{job_id}/result", legacy)
+    page.reload()
+    page.wait_for_selector("#diagnosis-headline")
+    assert (page.inner_text("#diag-cause"), page.inner_text("#diagnosis-headline .diag-params"), page.inner_text("#diag-gain")) == seen_now
+    assert page.get_attribute("#diagnosis-headline", "data-verdict") == "explained"
+    page.unroute(f"**/api/v1/jobs/{job_id}/result")
     job = service.api("GET", f"/jobs/{job_id}").json()
     print(f"diagnosis UI test: uploads and form {t_submit - t_start:.1f} s, job and result page {t_done - t_submit:.1f} s, "
           f"{time.monotonic() - t_start:.1f} s in all; job {job.get('created_at')} -> {job.get('started_at')} -> {job.get('finished_at')}")

@@ -1,8 +1,10 @@
 // The headline of a diagnosis result: what was wrong (the cause in words with its fitted
 // parameters), how much better the extended model is (the validated gain, RMSD before/after
 // on the calibration and the validation passage), what is still unexplained, and the
-// extended scenario to download. Everything comes from the result manifest's `info`
-// (solvers/diagnosis/api.py) and `metrics`; nothing is computed here but formatting.
+// extended scenario to download. Everything comes from the result's typed report
+// `diagnosis` (solvers/diagnosis_report.py: DiagnosisReport, in the OpenAPI of
+// GET /jobs/{id}/result) and `metrics`; nothing is computed here but formatting. A result
+// from before the typed report has the same keys in `info` only: `diagnosisOf` reads either.
 import { el, fmt, saveFile, metricValues } from "../util.js";
 
 /** The catalogue of issue 6 in words: [title, what the data show]. */
@@ -28,6 +30,10 @@ const VERDICT_STYLE = {
 };
 
 export const causeTitle = (c) => (CAUSE_WORDS[c] || [c])[0];
+
+/** The diagnosis report of a result: the typed `diagnosis`, else (a result stored before it
+ * was typed, served by an older service) the same keys in `info`. */
+export const diagnosisOf = (manifest) => manifest.diagnosis || manifest.info || {};
 
 const ORD = (n) => `${n}${n % 100 >= 11 && n % 100 <= 13 ? "th" : ["th", "st", "nd", "rd"][n % 10] || "th"}`;
 const num = (v, d = 3) => (Number.isFinite(v) ? Number(v.toPrecision(d)).toString() : "–");
@@ -60,7 +66,9 @@ export function parameterWords(row) {
     case "layer_damping": return `damping × ${pv(row, "damping_factor", 1, "", 3)} against the nominal`;
     case "hanging_sleeper": return `void of ${pv(row, "gap_m", 1e3, "mm", 2)} under sleeper ${P.sleeper}`;
     case "speed_error": return `true speed ${pv(row, "true_speed_m_s", 1, "m/s")} (reported × ${pv(row, "speed_factor", 1, "", 4)})`;
-    default: return Object.entries(P).map(([k, v]) => `${k} = ${fmt(v)}`).join(", ");
+    // a cause without words of its own: the typed table gives each parameter's unit
+    default: return (row.parameter_table || Object.entries(P).map(([name, value]) => ({ name, value, unit: "" })))
+      .map((p) => `${p.name} = ${fmt(p.value)}${p.unit && p.unit !== "-" ? ` ${p.unit}` : ""}${Number.isFinite(p.uncertainty) ? ` ± ${num(p.uncertainty, 2)}` : ""}`).join(", ");
   }
 }
 
@@ -95,7 +103,7 @@ const mval = (metrics, k) => { const v = metrics[k]; return Number.isFinite(v) ?
 /** Rows of the RMSD table: one per passage of the result, nominal → extended, change. */
 export function rmsdRows(manifest) {
   const metrics = metricValues(manifest.metrics);
-  const info = manifest.info || {};
+  const info = diagnosisOf(manifest);
   const n = new Set((manifest.metrics || []).map((m) => (m.name.match(/^passage(\d+)\.baseline\.rmsd$/) || [])[1]).filter(Boolean)).size;
   const split = String(info.split || "");
   const rows = [];
@@ -114,7 +122,7 @@ export function rmsdRows(manifest) {
  * @param {{jobId?: string}} opts
  */
 export function diagnosisHeadline(manifest, { jobId = "" } = {}) {
-  const info = manifest.info || {};
+  const info = diagnosisOf(manifest);
   const accepted = info.accepted || [];
   const top = info.top_cause ?? (info.causes || [])[0] ?? "none";
   // the solver's verdict decides the colour and the words; a result from before verdicts: by claims

@@ -10,7 +10,7 @@ import { plotAttenuation } from "../plots/attenuation.js";
 import { plotTransfer } from "../plots/transfer.js";
 import { plotResidual, plotEvidence, plotBeforeAfter, plotDiagnosisLines } from "../plots/diagnosis.js";
 import { plotLines } from "../plots/lines.js";
-import { notClaimedReason } from "./diagnosis.js";
+import { notClaimedReason, diagnosisOf } from "./diagnosis.js";
 
 export const GROUP_ORDER = ["accelerogram", "velocity", "displacement", "force", "spectrum", "third_octave", "attenuation", "transfer", "diagnosis", "sweep"];
 export const GROUP_TITLES = {
@@ -172,7 +172,7 @@ function diagnosisTitle(axisName, role) {
 }
 
 function buildDiagnosis(items, manifest) {
-  const info = manifest.info || {};
+  const info = diagnosisOf(manifest);  // the typed report (or, stored before it, info)
   const metrics = metricValues(manifest.metrics);
   const timeOf = (it) => (it.meta.axisMeta?.quantity || "") === "time" || /time$/.test(it.meta.axis || "");
   const timed = items.filter(timeOf);
