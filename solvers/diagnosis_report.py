@@ -233,7 +233,3 @@ class DiagnosisReport(_ReportModel):
             d["rounds"] = [[row(r) for r in rs] for rs in d["rounds"]]
         return cls.model_validate(d, context={"legacy": True})
 
-
-#: The keys the diagnosis wrote into ``Result.info`` before the report was typed, and still
-#: writes there as a deprecated copy for one release (docs/ci.md, "Result format").
-INFO_KEYS = tuple(DiagnosisReport.model_fields)
