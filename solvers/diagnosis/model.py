@@ -111,7 +111,9 @@ class Extension:
     sensor_fc, sensor_order : Butterworth low-pass of the recording chain [Hz], [-] — ``sensor_bandwidth``.
     resonance : (f_r [Hz], ζ [-], g [-]): transfer × (1 + g ω²/(ω_r² − ω² + 2iζω_rω)) — ``unmodelled_resonance``.
     flats : ((axle, length [m], phase [m]), ...) — ``wheel_flat``; depth ℓ²/(16R), haversine shape.
-    joints : ((position [m], depth [m], half-length [m]), ...) — ``rail_joint``; triangular dip.
+    joints : ((position [m], depth [m], half-length [m][, spacing [m]]), ...) — ``rail_joint``;
+        triangular dip; with a spacing L > 0, a series (jointed track): the same dip at
+        position + jL for every integer j whose dip lies under the wheels (:func:`joint_positions`).
     corrugation : ((wavelength [m], amplitude [m], phase [rad]), ...) — ``corrugation``.
     hanging : (sleeper offset [-] (0 only), gap [m], unused [-]) — ``hanging_sleeper``.
     """
@@ -288,6 +290,23 @@ def void_influence(p: Params, ballast_factor: float = 1.0):
     return x, Wv[:, 0], Wn[:, 0]
 
 
+def joint_positions(joint, X) -> np.ndarray:
+    """Positions [m] of the dips of one ``Extension.joints`` entry that lie under the track
+    positions X [m]: (position, depth, half-length) is one dip; (position, depth, half-length,
+    spacing L > 0) a series, position + jL for every integer j with the dip touching
+    [min X, max X] (the reach of the record: nothing beyond it is felt)."""
+    x0, half = float(joint[0]), float(joint[2])
+    L = float(joint[3]) if len(joint) > 3 and joint[3] else 0.0
+    if L <= 0.0:
+        return np.array([x0])
+    X = np.asarray(X, float)
+    if X.size == 0:
+        return np.zeros(0)
+    lo, hi = float(np.min(X)) - half, float(np.max(X)) + half
+    j = np.arange(math.ceil((lo - x0) / L), math.floor((hi - x0) / L) + 1)
+    return x0 + j * L
+
+
 def irregularity(p: Params, pa: Passage, ext: Extension, X: np.ndarray, k: int, support=None) -> np.ndarray:
     """Irregularity elevation r [m] under wheel k at track positions X [m].
 
@@ -299,8 +318,10 @@ def irregularity(p: Params, pa: Passage, ext: Extension, X: np.ndarray, k: int, 
         r += np.interp(np.mod(X, p.s), xi, rp)
     if pa.profile_x is not None:
         r += np.interp(X, pa.profile_x, pa.profile_z, left=0.0, right=0.0)
-    for (xj, depth, half) in ext.joints:
-        r -= depth * np.clip(1 - np.abs(X - xj) / half, 0.0, None)
+    for jt in ext.joints:
+        depth, half = jt[1], jt[2]
+        for xj in joint_positions(jt, X):
+            r -= depth * np.clip(1 - np.abs(X - xj) / half, 0.0, None)
     for (lam_c, amp, ph) in ext.corrugation:
         r += amp * np.sin(2 * np.pi * X / lam_c + ph)
     C = 2 * np.pi * p.R

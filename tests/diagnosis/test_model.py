@@ -67,6 +67,31 @@ def test_nominal_extension_is_the_baseline_and_defects_add_linearly(p):
     assert np.max(np.abs(aj)) > 0.1          # a 1 mm dip is felt [m/s²]
 
 
+def test_joint_series_is_the_sum_of_its_dips(p):
+    """A series (position, depth, half-length, spacing) is the same dip at position + jL over
+    the reach of the record (the track the wheels cover on the extended record, no more), and
+    its response is the sum of the single dips' (the model is linear in the irregularity);
+    without a spacing it is the single dip. A 2.5 m spacing, so that neighbours are felt."""
+    pa = _passage(n=4096, speed=20.0)
+    fw = M.Forward(p, pa)
+    a0 = fw.run(M.Extension())
+    X = pa.sensor_x + fw._geometry(M.Extension())["x0e"]
+    ser = (0.7, 1e-3, 0.4, 2.5)
+    xj = M.joint_positions(ser, X)
+    assert np.allclose(np.diff(xj), 2.5) and np.any(np.isclose(xj, 0.7))
+    assert xj[0] - 0.4 <= X.min() + 2.5 and xj[0] + 0.4 >= X.min()        # first dip touches the reach
+    assert xj[-1] + 0.4 >= X.max() - 2.5 and xj[-1] - 0.4 <= X.max()
+    r_ser = M.irregularity(p, pa, M.Extension(joints=(ser,)), X, 0)
+    r_sum = sum(M.irregularity(p, pa, M.Extension(joints=((x, 1e-3, 0.4),)), X, 0) for x in xj)
+    assert np.allclose(r_ser, r_sum, rtol=0, atol=1e-15)
+    a_ser = fw.run(M.Extension(joints=(ser,))) - a0
+    a_sum = sum(fw.run(M.Extension(joints=((x, 1e-3, 0.4),))) - a0 for x in xj)
+    assert np.max(np.abs(a_ser - a_sum)) < 1e-5 * np.max(np.abs(a_ser))
+    one = fw.run(M.Extension(joints=((0.7, 1e-3, 0.4),))) - a0
+    assert np.max(np.abs(a_ser - one)) > 0.1 * np.max(np.abs(a_ser))      # the neighbours are felt
+    assert np.array_equal(fw.run(M.Extension(joints=((0.7, 1e-3, 0.4, 0.0),))) - a0, one)
+
+
 def test_sensor_chain_corner_is_minus_3db(p):
     fs, n = 4096.0, 8192
     t = np.arange(n) / fs

@@ -1,10 +1,18 @@
-"""A rail joint (dip): an impact at one track position, the same for every axle.
+"""A rail joint (dip), or a series of them on jointed track: an impact at fixed track
+positions, the same for every axle.
 
 Evidence: residual impulses (:func:`solvers.diagnosis.context.impulses`) mapped to track
-positions through every axle's offset; positions where several axles meet. Fit: position,
-depth and half-length of a dip on the waveform (scans around the evidence's positions, then
-least squares; half-length scanned in 1 cm steps), the depth energy-matched. Claim: residual
-impulses of at least JOINT_AXLE_SHARE of the axles at one position (and two axles or more).
+positions through every axle's offset; positions where several axles meet; on jointed track
+(one joint per rail length, 12–30 m) the series: a second joint, one spacing L away (or a
+multiple of it), where two or more axles have impulses that the first joint does not already
+explain, and the periodicity of the impulse times at L/v (:func:`joint_series`). Fit: first
+position (the joint nearest the sensor), depth and half-length of a dip on the waveform (scans
+around the evidence's positions, then least squares; half-length scanned in 1 cm steps), the
+series' spacing from the evidence refined by a scan on the waveform, the depth energy-matched;
+the series is kept only where it fits the calibration waveform better than the single dip.
+Claim: residual impulses of at least JOINT_AXLE_SHARE of the axles at one track position (and
+two axles or more), or, for a fitted series, of that share of the axles at the joints of the
+series (each joint with two axles or more).
 """
 from __future__ import annotations
 
@@ -22,24 +30,173 @@ from solvers.diagnosis.model import Extension
 #: for every axle"; 3 of 4 allows one impact below the 8 dB detection. Half (2 of 4) was tried:
 #: it found a 1 mm dip at 18 m/s without a survey whose leading wheels stayed below the
 #: detection, but claimed a false joint on a flat wheel's impacts (two impacts of one wheel,
-#: 2.83 m apart, line up with two axles 1.8 m + one revolution apart).
+#: 2.83 m apart, line up with two axles 1.8 m + one revolution apart). On jointed track the
+#: same share counts the axles with an impulse at one joint of the series or more: every axle
+#: hits every joint, and an impact missed at one joint is seen at the next.
 JOINT_AXLE_SHARE = 0.75
+#: An impulse's mapped track position matches a joint within this distance [m] (the 4 ms
+#: envelope's peak at 20–40 m/s: ±2 ms, 4–8 cm; with a margin for the alignment).
+JOINT_TOL_M = 0.12
+#: Rail lengths of jointed track searched for a series [m] (issue 10: 12–30 m).
+SPACING_RANGE_M = (12.0, 30.0)
+#: Half-width of the track around the sensor searched for the joints of a series [m]: a dip
+#: farther away gives the sensor no impulse above the detection (track decay).
+SERIES_REACH_M = 30.0
+
+
+def axle_positions(ti, axles, v: float, t_first: float, sensor_x: float) -> np.ndarray:
+    """(n impulses, n axles): the track position [m] of every axle at every impulse time
+    [s, absolute] (the place of the impact if that axle struck it)."""
+    ti = np.asarray(ti, float)
+    d = np.asarray(axles, float)
+    if ti.size == 0:
+        return np.zeros((0, d.size))
+    return sensor_x + v * (ti[:, None] - t_first) - d[None, :]
+
+
+def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = None) -> dict:
+    """Evidence of a series of joints in the impulses' axle positions ``Xk``
+    (:func:`axle_positions`).
+
+    Every axle hits every joint: a joint is a position where the impulses of two axles or more
+    meet. A series is a first joint (an *anchor*: a position where axles meet, refined to the
+    mean of its matched positions) and a spacing L in SPACING_RANGE_M such that at P + jL
+    (j = ±1, ±2, within SERIES_REACH_M of the sensor) two axles or more have impulses that
+    the anchor does not already explain: one impulse is one axle at one joint, so the ghosts of
+    a single joint (its impulses mapped through another axle, at P + d_j − d_k, which for a
+    car's bogie centres falls inside 12–30 m) find no impulse left and count nothing. A joint
+    missed altogether is allowed (j = ±2). The best series explains the most axle impacts
+    beyond the anchor (ties: the longer spacing, the one that predicts fewer joints nobody
+    hit); its spacing is refined by weighted least squares of the joints' mean matched
+    positions, x_j = x_0 + jL, with a 1-σ from their scatter. Independently, the impulse times
+    repeat at L/v (each axle at consecutive joints): the lag in [L_min/v, L_max/v] with most
+    impulse pairs gives a second spacing estimate, v × lag (``ti``, ``v``; report only).
+    """
+    out = {"series": False, "spacing_m": None, "spacing_sigma_m": None, "series_positions_m": [],
+           "axles_per_joint": [], "series_axles": 0, "series_share": 0.0,
+           "period_s": None, "spacing_from_period_m": None, "period_pairs": 0}
+    n_ax = Xk.shape[1] if Xk.ndim == 2 else 0
+    if Xk.size == 0 or n_ax == 0:
+        return out
+    tol = JOINT_TOL_M
+    grid = sensor_x + np.arange(-SERIES_REACH_M, SERIES_REACH_M + 1e-9, 0.05)
+    near = np.abs(Xk[None, :, :] - grid[:, None, None]) < tol
+    cnt = near.any(axis=1).sum(axis=1)
+    anchors = []
+    for i in np.argsort(-cnt, kind="stable"):
+        if cnt[i] < 2 or len(anchors) == 6:
+            break
+        if all(abs(grid[i] - a) > 0.3 for a in anchors):
+            anchors.append(float(grid[i]))
+    Ls = np.arange(SPACING_RANGE_M[0], SPACING_RANGE_M[1] + 1e-9, 0.01)
+    js = (-2, -1, 1, 2)
+    best = None
+    for a in anchors:
+        m0 = np.abs(Xk - a) < tol
+        P = float(np.mean(Xk[m0]))
+        m0 = np.abs(Xk - P) < tol
+        ax0 = m0.any(axis=0)
+        rem = Xk[~m0.any(axis=1)]
+        if rem.shape[0] == 0:
+            continue
+        # impacts explained: the anchor's axles, then at each further joint (one impulse
+        # used once) the axles with an impulse left, where two or more
+        score = np.full(Ls.size, float(ax0.sum()))
+        more = np.zeros(Ls.size, bool)
+        union = np.tile(ax0, (Ls.size, 1))
+        used = np.zeros((Ls.size, rem.shape[0]), bool)
+        for j in js:
+            xj = P + j * Ls
+            ok = np.abs(xj - sensor_x) <= SERIES_REACH_M
+            m = (np.abs(rem[None, :, :] - xj[:, None, None]) < tol) & ~used[:, :, None] & ok[:, None, None]
+            axj = m.any(axis=1)
+            h = axj.sum(axis=1)
+            conf = h >= 2
+            score += np.where(conf, h, 0)
+            more |= conf
+            union |= axj & conf[:, None]
+            used |= m.any(axis=2) & conf[:, None]
+        # a series must explain more than the best single position does (by two impacts): the
+        # ghosts of one joint explain its own impulses again, never more of them
+        for i in np.flatnonzero(more & (score >= int(cnt.max()) + 2)):
+            key = (float(score[i]), int(union[i].sum()), float(Ls[i]))
+            if best is None or key > best[0]:
+                best = (key, P, float(Ls[i]), ax0, rem)
+    if ti is not None and v and np.size(ti) >= 2:
+        t = np.sort(np.asarray(ti, float))
+        dt = (t[None, :] - t[:, None])[np.triu_indices(t.size, 1)]
+        lags = Ls / v
+        pairs = (np.abs(dt[None, :] - lags[:, None]) < tol / v).sum(axis=1)
+        if pairs.max() > 0:
+            k = int(np.argmax(pairs))
+            sel = np.abs(dt - lags[k]) < tol / v
+            lag = float(np.mean(dt[sel]))
+            out.update(period_s=lag, spacing_from_period_m=v * lag, period_pairs=int(pairs[k]))
+    if best is None:
+        return out
+    _, P, L, ax0, rem = best
+    # the joints of the series and their matched positions: weighted least squares x_j = x0 + jL
+    xs, ns, jj, dev = [P], [int(ax0.sum())], [0], []
+    m0 = np.abs(Xk - P) < tol
+    dev += list(Xk[m0] - P)
+    union = ax0.copy()
+    used = np.zeros(rem.shape[0], bool)
+    for j in js:
+        xj = P + j * L
+        if abs(xj - sensor_x) > SERIES_REACH_M:
+            continue
+        m = (np.abs(rem - xj) < tol) & ~used[:, None]
+        if m.any(axis=0).sum() < 2:
+            continue
+        used |= m.any(axis=1)
+        xm = float(np.mean(rem[m]))
+        xs.append(xm)
+        ns.append(int(m.any(axis=0).sum()))
+        jj.append(j)
+        dev += list(rem[m] - xm)
+        union |= m.any(axis=0)
+    jj, xs, w = np.array(jj, float), np.array(xs), np.array(ns, float)
+    A = np.stack([np.ones_like(jj), jj], axis=1)
+    W = A.T @ (A * w[:, None])
+    x0, L_hat = np.linalg.solve(W, A.T @ (w * xs))
+    dev = np.asarray(dev, float)
+    dof = dev.size - len(xs)
+    s = math.sqrt(float(dev @ dev) / dof) if dof > 0 else tol / math.sqrt(3.0)
+    s = max(s, 1e-3)
+    sig = s * math.sqrt(float(np.linalg.inv(W)[1, 1]))
+    order = np.argsort(jj)
+    out.update(series=True, spacing_m=float(L_hat), spacing_sigma_m=float(sig),
+               series_positions_m=[float(x0 + j * L_hat) for j in jj[order]],
+               axles_per_joint=[int(n) for n in np.array(ns)[order]],
+               series_axles=int(union.sum()), series_share=float(union.sum()) / n_ax)
+    return out
+
+
+def _ext(X: float, d: float, h: float, L: float | None) -> Extension:
+    """One dip at X, or (L) the series X + jL: ``Extension.joints``."""
+    return Extension(joints=((X, d, h) if not L else (X, d, h, L),))
+
+
+def _nearest(X: float, L: float | None, sensor_x: float) -> float:
+    """The joint of the series X + jL nearest the sensor (X itself for a single dip)."""
+    return X if not L else X + round((sensor_x - X) / L) * L
 
 
 class RailJoint(Cause):
     name = "rail_joint"
     impact = True
     bias_dominated = ()
-    uses = "impulse timing (every axle at one track position), the waveform"
+    uses = ("impulse timing (every axle at one track position; on jointed track every axle at "
+            "every joint of a series, 12-30 m apart, and the impulses' period L/v), the waveform")
 
     def evidence(self, obs) -> dict:
         ti, pa, p, v, cal = obs.ti, obs.pa, obs.p, obs.v, obs.cal
-        Xk = np.array([[pa.sensor_x + v * (tt - (cal.t_first + d / v)) for d in p.axles] for tt in ti]) if ti.size else np.zeros((0, len(p.axles)))
+        Xk = axle_positions(ti, p.axles, v, cal.t_first, pa.sensor_x)
         best = (0, None)
         cands = []
         if ti.size:
             grid = np.arange(-8.0, 8.0, 0.05)
-            cnts = np.array([int(np.any(np.abs(Xk - X) < 0.12, axis=0).sum()) for X in grid])
+            cnts = np.array([int(np.any(np.abs(Xk - X) < JOINT_TOL_M, axis=0).sum()) for X in grid])
             for i in np.argsort(-cnts, kind="stable"):
                 if cnts[i] == 0 or len(cands) == 3:
                     break
@@ -50,13 +207,21 @@ class RailJoint(Cause):
         return {"n_impulses": int(ti.size), "best_position_m": best[1],
                 "candidate_positions_m": cands,
                 "axles_with_impulse_there": best[0], "n_axles": len(p.axles),
-                "score": best[0] / len(p.axles) if ti.size else 0.0}
+                "score": best[0] / len(p.axles) if ti.size else 0.0,
+                **joint_series(Xk, pa.sensor_x, ti, v)}
 
     def fit(self, ctx: Ctx, base: Extension, ev: dict) -> Fit:
         kind = "time" if self.metric == "impact" else self.metric
         J = lambda e: misfit(ctx, base.merged(e), kind)  # noqa: E731
         cause = self.name
-        cands = list(ev["rail_joint"].get("candidate_positions_m") or [])
+        e_ev = ev["rail_joint"]
+        xs = ctx.recs[0].fw.pa.sensor_x
+        # a series where the impulses show one (joint_series); its first position is the
+        # joint nearest the sensor, whose impacts the sensor sees best
+        L = float(e_ev["spacing_m"]) if e_ev.get("series") and e_ev.get("spacing_m") else None
+        cands = list(e_ev.get("candidate_positions_m") or [])
+        if L:
+            cands = [_nearest(e_ev["series_positions_m"][0], L, xs)] + cands
         # the fit is sharp in position (the impact waveform): scan ±0.3 m around each position
         # where the impulses of several axles meet (the evidence), with a typical dip, then
         # least squares from the best three; without such a position, a grid of ±3 m (the
@@ -65,16 +230,16 @@ class RailJoint(Cause):
             pos = sorted(set(np.round(np.concatenate([c + np.arange(-0.3, 0.3001, 0.025) for c in cands]), 4)))
         else:
             pos = list(np.round(np.arange(-3.0, 3.0001, 0.05), 4))
-        scan = sorted((J(Extension(joints=((x, 5e-4, 0.4),))), x) for x in pos)
+        scan = sorted((J(_ext(x, 5e-4, 0.4, L)), x) for x in pos)
         starts = []
-        for _, xs in scan:
-            if all(abs(xs - q) > 0.05 for q in starts):
-                starts.append(xs)
+        for _, xs0 in scan:
+            if all(abs(xs0 - q) > 0.05 for q in starts):
+                starts.append(xs0)
             if len(starts) == 3:
                 break
         best = None
+        fun = lambda z: misfit_vectors(ctx, base.merged(_ext(z[0], math.exp(z[1]), z[2], L)), kind)  # noqa: E731
         for Xs in starts:
-            fun = lambda z: misfit_vectors(ctx, base.merged(Extension(joints=((z[0], math.exp(z[1]), z[2]),))), kind)  # noqa: E731
             r = optimize.least_squares(fun, [Xs, math.log(5e-4), 0.4], bounds=([Xs - 0.1, math.log(1e-5), 0.1], [Xs + 0.1, math.log(5e-3), 1.5]), max_nfev=50, diff_step=[1e-3, 1e-2, 1e-2])
             if best is None or r.cost < best.cost:
                 best = r
@@ -87,7 +252,7 @@ class RailJoint(Cause):
         v0 = misfit_vectors(ctx, base, kind)
         scan_h = []
         for hh in np.arange(0.10, 1.0001, 0.01):
-            u = v0 - misfit_vectors(ctx, base.merged(Extension(joints=((X, 1e-3, hh),))), kind)
+            u = v0 - misfit_vectors(ctx, base.merged(_ext(X, 1e-3, hh, L)), kind)
             uu = float(u @ u)
             sc = float(v0 @ u) / uu if uu > 0 else 0.0
             if sc > 0:
@@ -95,7 +260,6 @@ class RailJoint(Cause):
         if scan_h:
             val_h, hh, dd = min(scan_h)
             if val_h < 2 * best.cost:
-                fun = lambda z: misfit_vectors(ctx, base.merged(Extension(joints=((z[0], math.exp(z[1]), z[2]),))), kind)  # noqa: E731
                 lo3 = [X - 0.02, math.log(1e-5), max(hh - 0.03, 0.05)]
                 hi3 = [X + 0.02, math.log(5e-3), hh + 0.03]
                 r = optimize.least_squares(fun, inside([X, math.log(min(max(dd, 2e-5), 4e-3)), hh], lo3, hi3),
@@ -103,27 +267,73 @@ class RailJoint(Cause):
                                            max_nfev=40, diff_step=[1e-4, 1e-2, 1e-3])
                 if r.cost < best.cost:
                     X, d, h = float(r.x[0]), math.exp(r.x[1]), float(r.x[2])
-        d = energy_matched_amplitude(ctx, base, lambda a: Extension(joints=((X, a, h),)), d)
-        return Fit(cause, Extension(joints=((X, d, h),)), {"position_m": X, "depth_m": d, "half_length_m": h})
+        if L:
+            # the spacing: the evidence's (its matched positions scatter by a few cm) refined
+            # on the waveform, the other joints moved in 1 cm steps over ±3σ (at least ±0.1 m);
+            # the series is kept only if it fits the calibration waveform better than the one
+            # dip (a joint the sensor does not feel changes nothing; one at the wrong place
+            # adds impacts the record does not have)
+            sL = float(e_ev.get("spacing_sigma_m") or 0.05)
+            span = min(max(3 * sL, 0.1), 0.5)
+            scan_L = sorted((J(_ext(X, d, h, LL)), float(LL)) for LL in L + np.arange(-span, span + 1e-9, 0.01))
+            j_single = J(_ext(X, d, h, None))
+            L = scan_L[0][1] if scan_L[0][0] < j_single else None
+        X = _nearest(X, L, xs)
+        d = energy_matched_amplitude(ctx, base, lambda a: _ext(X, a, h, L), d)
+        P = {"position_m": X, "depth_m": d, "half_length_m": h}
+        if L:
+            P["spacing_m"] = L
+        return Fit(cause, _ext(X, d, h, L), P)
 
     def significant(self, fit: Fit, opt, ev: dict | None = None, bands=None, ctx: Ctx | None = None) -> tuple[bool, str]:
         if ev is None:
             return True, ""
-        sh = float(ev.get("rail_joint", {}).get("score", 0.0))
-        n_at = int(ev.get("rail_joint", {}).get("axles_with_impulse_there", 0))
-        return (sh >= JOINT_AXLE_SHARE and n_at >= 2,
-                f"residual impulses of at least {JOINT_AXLE_SHARE:.0%} of the axles at one track position (found {sh:.0%})")
+        e = ev.get("rail_joint", {})
+        sh = float(e.get("score", 0.0))
+        n_at = int(e.get("axles_with_impulse_there", 0))
+        one = sh >= JOINT_AXLE_SHARE and n_at >= 2
+        why = f"residual impulses of at least {JOINT_AXLE_SHARE:.0%} of the axles at one track position (found {sh:.0%})"
+        series = "spacing_m" in fit.parameters
+        if series:
+            ss = float(e.get("series_share", 0.0))
+            per = e.get("axles_per_joint") or []
+            why += (f", or at the joints of the fitted series (found {ss:.0%} of the axles at "
+                    f"{len(per)} joints, {'/'.join(str(n) for n in per)} axles, spacing "
+                    f"{fit.parameters['spacing_m']:.2f} m)")
+            one = one or (bool(e.get("series")) and ss >= JOINT_AXLE_SHARE and len(per) >= 2)
+        return one, why
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         e = fit.ext
-        X, d, h = e.joints[0]
-        return (np.array([X, math.log(d), h]),
-                lambda z: Extension(joints=((z[0], math.exp(z[1]), z[2]),)),
-                [2e-3, 0.05, 2e-3], "time",
-                lambda z: {"position_m": z[0], "depth_m": math.exp(z[1]), "half_length_m": z[2]})
+        X, d, h = e.joints[0][:3]
+        if "spacing_m" not in fit.parameters:
+            return (np.array([X, math.log(d), h]),
+                    lambda z: _ext(z[0], math.exp(z[1]), z[2], None),
+                    [2e-3, 0.05, 2e-3], "time",
+                    lambda z: {"position_m": z[0], "depth_m": math.exp(z[1]), "half_length_m": z[2]})
+        return (np.array([X, math.log(d), h, fit.parameters["spacing_m"]]),
+                lambda z: _ext(z[0], math.exp(z[1]), z[2], z[3]),
+                [2e-3, 0.05, 2e-3, 2e-3], "time",
+                lambda z: {"position_m": z[0], "depth_m": math.exp(z[1]), "half_length_m": z[2], "spacing_m": z[3]})
 
     def scenario_changes(self, nominal, P: dict) -> tuple[dict, list[str]]:
-        return {"defects.rail_joints": [{"position": P["position_m"], "kind": "dip", "depth": P["depth_m"], "length": P["half_length_m"]}]}, []
+        one = {"kind": "dip", "depth": P["depth_m"], "length": P["half_length_m"]}
+        L = P.get("spacing_m")
+        if not L:
+            return {"defects.rail_joints": [{"position": P["position_m"], **one}]}, []
+        # the series over the train's length plus SCENARIO_REACH_M each side of the sensor
+        # (x = 0): every joint the train's wheels cross while it passes; inside the track the
+        # time-domain model builds by default (train length + 25 m each side)
+        A = float(max(nominal.train.axle_positions(), default=0.0))
+        R = A + SCENARIO_REACH_M
+        x0 = P["position_m"]
+        xs = [x0 + j * L for j in range(math.ceil((-R - x0) / L), math.floor((R - x0) / L) + 1)]
+        return ({"defects.rail_joints": [{"position": x, **one} for x in xs]},
+                [f"jointed track: {len(xs)} dipped joints every {L:.2f} m from {xs[0]:.2f} to {xs[-1]:.2f} m"])
+
+
+#: Reach of a series in the extended scenario beyond the train's length, each side [m].
+SCENARIO_REACH_M = 20.0
 
 
 CAUSE = RailJoint()
