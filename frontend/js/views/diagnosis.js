@@ -52,7 +52,7 @@ export function parameterWords(row) {
   const P = row.parameters || {};
   switch (row.cause) {
     case "wheel_flat": return `flat of ${pv(row, "length_m", 1e3, "mm")} on the ${ORD((P.axle ?? 0) + 1)} axle from the front (axle index ${P.axle}), depth ${pv(row, "depth_m", 1e3, "mm", 2)}`;
-    case "rail_joint": return `dipped joint ${pv(row, "position_m", 1, "m")} from the sensor sleeper, depth ${pv(row, "depth_m", 1e3, "mm", 2)}, half-length ${pv(row, "half_length_m", 1, "m", 2)}`;
+    case "rail_joint": return `dipped joint ${pv(row, "position_m", 1, "m")} from the sensor sleeper, depth ${pv(row, "depth_m", 1e3, "mm", 2)}, half-length ${pv(row, "half_length_m", 1, "m", 2)}${Number.isFinite(P.spacing_m) ? `; jointed track, one joint every ${pv(row, "spacing_m", 1, "m", 2)}` : ""}`;
     case "corrugation": return `wavelength ${pv(row, "wavelength_m", 1e3, "mm")}, amplitude ${pv(row, "amplitude_m", 1e6, "µm", 2)} (${pv(row, "frequency_at_speed_hz", 1, "Hz")} at the calibration speed)`;
     case "unmodelled_resonance": return `resonance at ${pv(row, "frequency_hz", 1, "Hz")}, damping ratio ${pv(row, "damping_ratio", 1, "", 2)}, peak amplification ×${pv(row, "peak_amplification", 1, "", 2)}`;
     case "sensor_bandwidth": return `low-pass corner at ${pv(row, "corner_frequency_hz", 1, "Hz")}, order ${P.order}`;

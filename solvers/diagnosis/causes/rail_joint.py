@@ -124,9 +124,9 @@ def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = Non
                 best = (key, P, float(Ls[i]), ax0, rem)
     if ti is not None and v and np.size(ti) >= 2:
         t = np.sort(np.asarray(ti, float))
-        dt = (t[None, :] - t[:, None])[np.triu_indices(t.size, 1)]
+        dt = np.sort((t[None, :] - t[:, None])[np.triu_indices(t.size, 1)])
         lags = Ls / v
-        pairs = (np.abs(dt[None, :] - lags[:, None]) < tol / v).sum(axis=1)
+        pairs = np.searchsorted(dt, lags + tol / v) - np.searchsorted(dt, lags - tol / v)
         if pairs.max() > 0:
             k = int(np.argmax(pairs))
             sel = np.abs(dt - lags[k]) < tol / v
