@@ -44,6 +44,14 @@ SPACING_RANGE_M = (12.0, 30.0)
 SERIES_REACH_M = 30.0
 
 
+#: Relative error of the axle offsets of the user's train searched for [-]: a fleet's cars
+#: differ from the nominal car (world 2: car length 1 %, bogie centres 1.4 %, wheelbase 4 %),
+#: so the last axle of a 37 m unit is up to 0.5 m from its nominal offset, four times the
+#: matching tolerance. The evidence maps the impulses with offsets s·d_k, s in 1 ± this, and
+#: keeps the s at which most axles meet at one position (ties: the nearest to 1).
+AXLE_SCALE_REL = 0.03
+
+
 def axle_positions(ti, axles, v: float, t_first: float, sensor_x: float) -> np.ndarray:
     """(n impulses, n axles): the track position [m] of every axle at every impulse time
     [s, absolute] (the place of the impact if that axle struck it)."""
@@ -66,8 +74,9 @@ def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = Non
     a single joint (its impulses mapped through another axle, at P + d_j − d_k, which for a
     car's bogie centres falls inside 12–30 m) find no impulse left and count nothing. A joint
     missed altogether is allowed (j = ±2). The best series explains the most axle impacts
-    beyond the anchor (ties: the longer spacing, the one that predicts fewer joints nobody
-    hit); its spacing is refined by weighted least squares of the joints' mean matched
+    (the anchor's and its further joints'), and at least two more than the best single
+    position does (ties: more axles seen, then the longer spacing, which predicts fewer joints
+    nobody hit); its spacing is refined by weighted least squares of the joints' mean matched
     positions, x_j = x_0 + jL, with a 1-σ from their scatter. Independently, the impulse times
     repeat at L/v (each axle at consecutive joints): the lag in [L_min/v, L_max/v] with most
     impulse pairs gives a second spacing estimate, v × lag (``ti``, ``v``; report only).
@@ -191,7 +200,18 @@ class RailJoint(Cause):
 
     def evidence(self, obs) -> dict:
         ti, pa, p, v, cal = obs.ti, obs.pa, obs.p, obs.v, obs.cal
-        Xk = axle_positions(ti, p.axles, v, cal.t_first, pa.sensor_x)
+        Xk, scale = axle_positions(ti, p.axles, v, cal.t_first, pa.sensor_x), 1.0
+        if ti.size:
+            # the user's axle offsets are approximate (AXLE_SCALE_REL): the scale at which the
+            # most axles meet at one position within the reach
+            g = pa.sensor_x + np.arange(-SERIES_REACH_M, SERIES_REACH_M + 1e-9, 0.05)
+            best_s = None
+            for sc in sorted(np.arange(-AXLE_SCALE_REL, AXLE_SCALE_REL + 1e-9, 0.002), key=abs):
+                Xs = axle_positions(ti, np.asarray(p.axles) * (1 + sc), v, cal.t_first, pa.sensor_x)
+                c = int((np.abs(Xs[None, :, :] - g[:, None, None]) < JOINT_TOL_M).any(axis=1).sum(axis=1).max())
+                if best_s is None or c > best_s[0]:
+                    best_s = (c, 1 + float(sc), Xs)
+            _, scale, Xk = best_s
         best = (0, None)
         cands = []
         if ti.size:
@@ -207,7 +227,7 @@ class RailJoint(Cause):
         return {"n_impulses": int(ti.size), "best_position_m": best[1],
                 "candidate_positions_m": cands,
                 "axles_with_impulse_there": best[0], "n_axles": len(p.axles),
-                "score": best[0] / len(p.axles) if ti.size else 0.0,
+                "score": best[0] / len(p.axles) if ti.size else 0.0, "axle_scale": scale,
                 **joint_series(Xk, pa.sensor_x, ti, v)}
 
     def fit(self, ctx: Ctx, base: Extension, ev: dict) -> Fit:
@@ -226,8 +246,12 @@ class RailJoint(Cause):
         # where the impulses of several axles meet (the evidence), with a typical dip, then
         # least squares from the best three; without such a position, a grid of ±3 m (the
         # waveform alone, which the unknown roughness blurs, drew the fit 2 m away from them)
+        # The best position's scan reaches 0.75 m back: the detected impulse (the envelope's
+        # excess over the expected power, which peaks with the axle over the sensor) lags the
+        # wheel's passage over a joint near the sensor (world 2, 20 m/s: 0.54 m), never leads it
         if cands:
-            pos = sorted(set(np.round(np.concatenate([c + np.arange(-0.3, 0.3001, 0.025) for c in cands]), 4)))
+            pos = sorted(set(np.round(np.concatenate([c + np.arange(-0.75 if i == 0 else -0.3, 0.3001, 0.025)
+                                                      for i, c in enumerate(cands)]), 4)))
         else:
             pos = list(np.round(np.arange(-3.0, 3.0001, 0.05), 4))
         scan = sorted((J(_ext(x, 5e-4, 0.4, L)), x) for x in pos)
