@@ -25,9 +25,10 @@ V, T_FIRST, X_SENSOR = 22.0, 1.0, 0.0
 X0, L = -3.1, 16.8                       # joints at -19.9, -3.1, 13.7 (30.5: beyond the reach)
 
 
-def _obs(hits, spurious=()):
-    """Observations with impulses at every (axle, joint) of ``hits`` plus ``spurious`` times."""
-    ti = [T_FIRST + AXLES[k] / V + (x - X_SENSOR) / V for x, ks in hits for k in ks]
+def _obs(hits, spurious=(), scale=1.0):
+    """Observations with impulses at every (axle, joint) of ``hits`` plus ``spurious`` times;
+    the train that made them has axle offsets ``scale`` × the ones the diagnosis is told."""
+    ti = [T_FIRST + scale * AXLES[k] / V + (x - X_SENSOR) / V for x, ks in hits for k in ks]
     ti = np.sort(np.array(ti + list(spurious)))
     return SimpleNamespace(ti=ti, pa=SimpleNamespace(sensor_x=X_SENSOR), p=SimpleNamespace(axles=AXLES),
                            v=V, cal=SimpleNamespace(t_first=T_FIRST))
@@ -90,3 +91,14 @@ def test_the_extended_scenario_carries_the_series():
     x = np.array([j.position for j in ext.defects.rail_joints])
     assert x.size >= 3 and np.allclose(np.diff(x), L) and np.any(np.isclose(x, X0))
     assert "jointed track" in ext.description
+
+
+def test_the_axle_offsets_of_the_real_train_may_differ():
+    """A fleet's cars are 1–2 % longer than the nominal car (world 2): the last axle of the
+    44.5 m train strikes 0.7 m from where its nominal offset puts it, far beyond the matching
+    tolerance; the evidence finds the offsets' scale and every axle at both joints."""
+    ev = CAUSE.evidence(_obs([(X0, ALL), (X0 + L, ALL)], scale=1.016))
+    # resolution: the matched positions may spread over 2 tolerances along the train
+    assert abs(ev["axle_scale"] - 1.016) <= 2 * JOINT_TOL_M / AXLES[-1], ev["axle_scale"]
+    assert ev["score"] == 1.0 and ev["series"] and ev["axles_per_joint"] == [8, 8], ev
+    assert abs(ev["spacing_m"] - L) < 0.03
