@@ -393,8 +393,10 @@ class Forward:
         g = {"x": xs, "T": T, "dx": dx, "W": {}, "H": self._filter(f_e, ext), "u_qs": u_qs,
              "support": support_irregularity(p, ext.ballast_factor),
              "m0": m0, "n_e": n_e, "pad_e": pad_e, "f_e": f_e, "x0e": x0e, "taper_e": taper,
-             "B_e": self._bands_on(pad_e, f_e), "W0": self._table(T, dx, x0e),
+             "B_e": self._bands_on(pad_e, f_e), "lam_b": lam_b, "v": v,
              "ext": ext, "comb": np.exp(-2j * np.pi * f_e[:, None] * taus[None, :]).sum(axis=1)}
+        g["plan_e"] = _band_plan(g["B_e"], pad_e, fs, v, lam_b)
+        g["W0"] = _plan_W(g["plan_e"], T, dx, x0e[0], v / fs, pad_e)
         if len(self._geo) > 8:
             self._geo.clear()
         self._geo[key] = g
@@ -421,10 +423,20 @@ class Forward:
         return W
 
     def _wheel_W(self, g, k: int):
-        """Spatial factor of wheel k on the record's padded grid (per-wheel path, cached)."""
+        """Spatial factor of wheel k on the record's padded grid (full rate, cached)."""
         if k not in g["W"]:
             g["W"][k] = self._table(g["T"], g["dx"], g["x"][k])
         return g["W"][k]
+
+    def _wheel_W_banded(self, g, k: int):
+        """Spatial factor of wheel k at the band signals' own rates (per-wheel path, cached)."""
+        key = ("banded", k)
+        if key not in g["W"]:
+            if "plan" not in g:
+                g["plan"] = _band_plan(self.B, self.pad, self.pa.fs, g["v"], g["lam_b"])
+            x = g["x"][k]
+            g["W"][key] = _plan_W(g["plan"], g["T"], g["dx"], x[0], g["v"] / self.pa.fs, self.pad)
+        return g["W"][key]
 
     def _rail_spectrum(self, g, r0):
         """Spectrum on the extended grid of the response to a rail-fixed irregularity r0 [m]
@@ -438,8 +450,8 @@ class Forward:
         """Padded record-grid response Σ_k y_0(t − τ_k) of the first wheel's response spectrum
         G_e (extended grid) spread by the spatial factor and the axle comb."""
         pad_e, m0 = g["pad_e"], g["m0"]
-        y0 = self._spatial(G_e, g["W0"], g["B_e"], pad_e)
-        y = np.fft.irfft(np.fft.rfft(y0) * g["comb"], pad_e)
+        Y0 = _spatial_banded(G_e, g["W0"], g["plan_e"], pad_e)
+        y = np.fft.irfft(Y0 * g["comb"], pad_e)
         return y[m0:m0 + self.pad]
 
     def _response(self, g, ext: Extension, profile: bool):
@@ -463,7 +475,7 @@ class Forward:
                     continue
                 r = (r - np.mean(r[:n])) * self.taper
                 G = np.fft.rfft(r) * self._record_H(g)
-                a += self._spatial(G, self._wheel_W(g, k), self.B, self.pad)
+                a += np.fft.irfft(_spatial_banded(G, self._wheel_W_banded(g, k), g.get("plan"), self.pad), self.pad)
         return a
 
     def _record_H(self, g):
@@ -487,7 +499,10 @@ class Forward:
     @staticmethod
     def _spatial(G, W, B, pad):
         """Σ_b Re{W_b(t) z_b(t)}: z_b the analytic signal of band b of the spectrum G, W_b(t) =
-        N(x_k(t), ω_b) the complex spatial factor at the band centre (padded time signal)."""
+        N(x_k(t), ω_b) the complex spatial factor at the band centre (padded time signal).
+
+        Every band at the full rate: the reference of :func:`_spatial_banded`, which the
+        forward model uses (tests/diagnosis/test_model.py compares the two)."""
         nb, nf = B.shape
         # single precision (relative error ~1e-7, far below the model's) halves the cost of
         # the band signals, which dominate a diagnosis
@@ -584,6 +599,90 @@ class Forward:
             G = G * np.interp(g["f_e"], self.f, np.asarray(shape, float))
         a = self._comb_response(g, G)
         return _chain(a, self.pa.fs, ext)[:self.pa.n]
+
+#: Margin of a band's window beyond the band's own bins, as a multiple of the bandwidth
+#: v|λ_b|/(2π) [Hz] of its spatial factor W_b(t) = N(v t, ω_b): N is the beam's Green's
+#: function, whose spectrum in the wavenumber κ falls as 1/(κ⁴ + 4λ⁴), so beyond C·|λ| it is
+#: below ~(√2/C)⁴ of its peak (C = 6: 3e-3). Measured against the full-rate band signals:
+#: tests/diagnosis/test_model.py::test_banded_spatial_factor_matches_the_full_rate_one.
+BAND_MARGIN_C = 6.0
+
+
+def _band_plan(B, pad, fs, v, lam_b):
+    """Windows of the band signals at their own rates, for :func:`_spatial_banded`.
+
+    Band b occupies the bins [k_lo, k_hi] of the padded grid (pad points, period T = pad/fs,
+    bin spacing 1/T); its product with the spatial factor W_b(t) spreads by W_b's bandwidth
+    f_W = v|λ_b|/2π on each side. The window is M_b ≥ k_hi − k_lo + 1 + 2·BAND_MARGIN_C·f_W·T
+    bins starting at bin k_a (possibly negative: a low band's product reaches below 0 Hz);
+    the band signal is evaluated at M_b times t_j = j T/M_b of the same period. Returns a list
+    of (b, k_a, M_b, k, m, weights) with k the band's bins, m their places in the window and
+    the band weights (× 2 for the analytic signal); (b, 0, pad, k, k, ·) where the window
+    would not be smaller than the grid (that band at the full rate).
+    """
+    nb, nf = B.shape
+    T = pad / fs
+    plan = []
+    for b in range(nb):
+        k = np.flatnonzero(B[b] > 0)
+        if k.size == 0:
+            continue
+        k_lo, k_hi = int(k[0]), int(k[-1])
+        mg = int(math.ceil(BAND_MARGIN_C * v * abs(complex(lam_b[b])) / (2 * np.pi) * T)) + 2
+        M = next_fast_len(k_hi - k_lo + 1 + 2 * mg)
+        # band weight, doubled for the analytic signal (not at 0 Hz and Nyquist)
+        wt = B[b, k] * np.where((k > 0) & (k < nf - 1), 2.0, 1.0)
+        if M >= pad:
+            plan.append((b, 0, pad, k, k, wt))
+            continue
+        k_a = k_lo - (M - (k_hi - k_lo + 1)) // 2
+        plan.append((b, k_a, M, k, k - k_a, wt))
+    return plan
+
+
+def _plan_W(plan, T, dx, x_first, dx_sample, pad):
+    """Spatial factor of each band of ``plan`` at its window's times: N(x(t_j), ω_b) from the
+    table T (as :meth:`Forward._table`), x linear in the sample index: x_first + n·dx_sample
+    with n = j·pad/M_b."""
+    grid = np.arange(T.shape[1], dtype=float)
+    out = []
+    for (b, k_a, M, _, _, _) in plan:
+        u = np.abs(x_first + (np.arange(M) * (pad / M)) * dx_sample) / dx
+        w = np.empty(M, np.complex64)
+        w.real = np.interp(u, grid, T[b].real, right=0.0)
+        w.imag = np.interp(u, grid, T[b].imag, right=0.0)
+        out.append(w)
+    return out
+
+
+def _spatial_banded(G, W, plan, pad):
+    """Half spectrum (rfft layout, pad/2 + 1 bins) of Σ_b Re{W_b(t) z_b(t)} — the quantity
+    of :meth:`Forward._spatial` — with every band signal at its own rate.
+
+    z_b(t) = (1/pad) Σ_k Z_k e^{2πikt/T} (Z = 2 G B_b, the analytic signal) occupies only the
+    band's bins, so on the window [k_a, k_a + M) it is z_b(t_j) = e^{2πi k_a t_j/T} (M/pad)
+    ifft_M(Z[k_a:k_a+M])_j at t_j = jT/M; the product with W_b(t_j) is transformed back by
+    fft_M, and the scalings cancel: bins k_a + m of the full two-sided spectrum of W_b z_b
+    are fft_M(W_b · ifft_M(Z_window))_m, exact for the part of the product inside the window
+    (the rest, beyond BAND_MARGIN_C spatial bandwidths, folds back into it). The real part
+    of the sum is the Hermitian part of the two-sided spectrum. Cost: Σ_b M_b instead of
+    n_bands × pad points (4–6× fewer with half-octave bands).
+    """
+    nf = pad // 2 + 1
+    Y = np.zeros(nf, complex)
+    G = np.asarray(G)
+    for (b, k_a, M, k, m, wt), w in zip(plan, W):
+        Z = np.zeros(M, np.complex64)
+        Z[m] = G[k] * wt
+        s = sp_fft.fft(sp_fft.ifft(Z, overwrite_x=True) * w, overwrite_x=True)
+        kk = (k_a + np.arange(M)) % pad
+        pos = kk < nf
+        Y[kk[pos]] += 0.5 * s[pos]
+        neg = (pad - kk) % pad
+        nq = neg < nf
+        Y[neg[nq]] += 0.5 * np.conj(s[nq])
+    return Y
+
 
 
 def simulate(p: Params, pa: Passage, ext: Extension = Extension()) -> np.ndarray:

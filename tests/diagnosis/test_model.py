@@ -222,3 +222,47 @@ def test_shaped_roughness_scales_the_response(p):
     a10 = fw.random_run(M.Extension(), 3, np.full(fw.f.size, 10.0))
     # single-precision band signals: rounding ~1e-7 (a wrong scaling would be O(1))
     assert np.allclose(a10, 10 * a1, rtol=1e-5, atol=1e-6 * np.max(np.abs(a10)))
+
+
+#: Banded against full-rate band signals, relative RMS. Measured (5.12 kHz, 8 axles, 5–60 m/s):
+#: comb path 0.96–2.1e-3, set by the spatial-factor table's cut at x_cut (N of the 1.6 kHz band
+#: still 12 % there: a jump the window's margin cannot carry; without the cut it is 0.7–9e-4);
+#: per-wheel path 0.3–3.6e-4. Tolerances about twice that. For scale: band-passed as a
+#: diagnosis compares them, old and new differ by ≤ 5e-3 of a random-roughness run's RMS
+#: (0.04 dB in a band level; the spectral misfit's Huber scale is 3 dB) and ≤ 1.5e-3 of a
+#: joint's or a flat's response; the half-octave bands themselves cost RMSD 0.23 vs the truth.
+BANDED_TOL = 5e-3
+BANDED_TOL_WHEEL = 1e-3
+
+
+@pytest.mark.parametrize("speed", [5.0, 20.0, 40.0, 60.0])
+def test_banded_spatial_factor_matches_the_full_rate_one(p, speed):
+    """The band signals at their own rates (model._spatial_banded, what the forward model
+    runs) against every band at the full rate (Forward._spatial, the model's definition):
+    the same Σ_b Re{N(x_k(t), ω_b) z_b(t)} up to the product's spectrum beyond the window's
+    margin (BAND_MARGIN_C spatial bandwidths v|λ_b|/2π), which folds back. Both paths, on the
+    record sampled as a diagnosis samples it (5.12 kHz, eight axles): the rail-fixed comb with
+    a white roughness and a dip (all bands, an impulse), the per-wheel path with a flat.
+    Tolerances BANDED_TOL, BANDED_TOL_WHEEL of the RMS: see their comment."""
+    fs = 5120.0
+    p8 = replace(p, axles=(0.0, 2.5, 14.0, 16.5, 20.0, 22.5, 34.0, 36.5))
+    pa = M.Passage(fs=fs, n=int((36.5 / speed + 1.5) * fs), t0=0.0, speed=speed, t_first=0.75, sensor_x=0.4)
+    fw = M.Forward(p8, pa)
+    e = M.Extension()
+    g = fw._geometry(e)
+    # rail-fixed path: white roughness + a 1 mm dip at the sensor
+    G = fw.white_spectrum(e, 11) + fw._rail_spectrum(g, M.irregularity(p8, pa, M.Extension(joints=((0.4, 1e-3, 0.3),)), pa.sensor_x + g["x0e"], 0))
+    banded = fw._comb_response(g, G)
+    y0 = fw._spatial(G, fw._table(g["T"], g["dx"], g["x0e"]), g["B_e"], g["pad_e"])
+    full = np.fft.irfft(np.fft.rfft(y0) * g["comb"], g["pad_e"])[g["m0"]:g["m0"] + fw.pad]
+    err = np.std(banded[:pa.n] - full[:pa.n]) / np.std(full[:pa.n])
+    assert err < BANDED_TOL, err
+    # per-wheel path: a 50 mm flat on wheel 2
+    bare = replace(pa, profile_x=None)
+    r = M.irregularity(p8, bare, M.Extension(flats=((2, 0.05, 0.7),)), pa.sensor_x + g["x"][2], 2)
+    r = (r - np.mean(r[:pa.n])) * fw.taper
+    Gk = np.fft.rfft(r) * fw._record_H(g)
+    full_k = fw._spatial(Gk, fw._wheel_W(g, 2), fw.B, fw.pad)
+    banded_k = np.fft.irfft(M._spatial_banded(Gk, fw._wheel_W_banded(g, 2), g["plan"], fw.pad), fw.pad)
+    err_k = np.std(banded_k[:pa.n] - full_k[:pa.n]) / np.std(full_k[:pa.n])
+    assert err_k < BANDED_TOL_WHEEL, err_k
