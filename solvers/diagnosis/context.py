@@ -20,6 +20,35 @@ from solvers import signals
 from solvers.diagnosis.inputs import DiagnosisInput
 from solvers.diagnosis.model import Extension, Forward, Passage, chain_response, params_from
 
+_ZI: dict = {}
+
+
+def sosfiltfilt(sos, x):
+    """``scipy.sosfiltfilt(sos, x)`` (1-D, odd padding of the default length), with the
+    filter's steady-state initial conditions (``sosfilt_zi``) computed once per filter: the
+    diagnosis filters thousands of model runs with a handful of filters, and sosfilt_zi (a
+    companion-matrix solve per section) was 40 % of scipy's cost. Same operations in the
+    same order, so the same numbers (tests/diagnosis/test_causes.py checks it)."""
+    sos = np.asarray(sos, float)
+    x = np.asarray(x, float)
+    key = sos.tobytes()
+    zi = _ZI.get(key)
+    if zi is None:
+        if len(_ZI) > 64:
+            _ZI.clear()
+        zi = _ZI[key] = signal.sosfilt_zi(sos)
+    ns = sos.shape[0]
+    ntaps = 2 * ns + 1 - min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
+    edge = 3 * ntaps
+    if x.ndim != 1 or x.shape[0] <= edge:
+        return signal.sosfiltfilt(sos, x)
+    # odd extension (scipy.signal._arraytools.odd_ext)
+    ext = np.concatenate((2 * x[0] - x[edge:0:-1], x, 2 * x[-1] - x[-2:-(edge + 2):-1]))
+    y, _ = signal.sosfilt(sos, ext, zi=zi * ext[0])
+    y, _ = signal.sosfilt(sos, y[::-1], zi=zi * y[-1])
+    return y[::-1][edge:-edge]
+
+
 #: The waveform view (time RMSD) judges a spectral cause only where the nominal model's
 #: validation RMSD is below this [-]: there it predicts a part of the waveform.
 WAVEFORM_KNOWN_RMSD = 0.9
@@ -117,7 +146,7 @@ def _model_levels(r, ctx, ext: Extension):
     if key not in r.cache:
         if len(r.cache) > 200:
             r.cache.clear()
-        sim_bp = signal.sosfiltfilt(r.sos, r.fw.run(pre))
+        sim_bp = sosfiltfilt(r.sos, r.fw.run(pre))
         r.cache[key] = _periodogram(sim_bp[ctx.i0:ctx.i1], r.fs)
     f, P = r.cache[key]
     if ext.sensor_fc is not None or ext.resonance is not None:
@@ -163,7 +192,7 @@ def _white_power(r, ctx, ext: Extension):
             r.cache.clear()
         P = 0.0
         for k in range(N_ROUGH):
-            a = signal.sosfiltfilt(r.sos, r.fw.random_run(pre, ROUGH_SEED + k))
+            a = sosfiltfilt(r.sos, r.fw.random_run(pre, ROUGH_SEED + k))
             f, Pk = _periodogram(a[ctx.i0:ctx.i1], r.fs)
             P = P + Pk / N_ROUGH
         v = ext.speed if ext.speed is not None else ctx.speed
@@ -379,14 +408,14 @@ def _impact_vectors(ctx: Ctx, ext: Extension):
         hp = signal.butter(4, min(IMPACT_HP_HZ, 0.4 * fs) / (fs / 2), "highpass", output="sos")
         n = max(int(IMPACT_TAU_S * fs), 1)
         box = np.ones(n) / n
-        det = signal.sosfiltfilt(hp, signal.sosfiltfilt(r.sos, r.fw.run(ext)))
+        det = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.run(ext)))
         shape = shape_from(rf, r, r.fw.f, v)
         rnd = 0.0
         for k in range(N_ROUGH):
-            a = signal.sosfiltfilt(hp, signal.sosfiltfilt(r.sos, r.fw.random_run(shape_ext, ROUGH_SEED + k, shape)))
+            a = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.random_run(shape_ext, ROUGH_SEED + k, shape)))
             rnd = rnd + a * a / N_ROUGH
         pe = np.convolve(det * det + rnd, box, mode="same")
-        pm = np.convolve(signal.sosfiltfilt(hp, r.meas_bp) ** 2, box, mode="same")
+        pm = np.convolve(sosfiltfilt(hp, r.meas_bp) ** 2, box, mode="same")
         e0 = max(ctx.i0, int(0.15 * fs))
         e1 = min(ctx.i1, r.fw.pa.n - int(0.15 * fs))
         i = np.arange(e0, e1, max(n // 2, 1))
@@ -419,7 +448,7 @@ def misfit_vectors(ctx: Ctx, ext: Extension, kind: str):
     parts = []
     for r in ctx.recs:
         w = slice(ctx.i0, ctx.i1)
-        sim_bp = signal.sosfiltfilt(r.sos, r.fw.run(ext))
+        sim_bp = sosfiltfilt(r.sos, r.fw.run(ext))
         m = r.meas_bp[w]
         parts.append((m - sim_bp[w]) / math.sqrt(np.sum(m * m)))
     return np.concatenate(parts) / math.sqrt(len(ctx.recs))
@@ -517,7 +546,7 @@ def make_contexts(inp: DiagnosisInput, progress=None):
                          t_first=t_first if t_first is not None else t0,
                          sensor_x=s.x, location=s.location,
                          profile_x=px, profile_z=pz)
-            recs.append(Record(Forward(p, pa), signal.sosfiltfilt(sos, meas), meas, fs, sos,
+            recs.append(Record(Forward(p, pa), sosfiltfilt(sos, meas), meas, fs, sos,
                                _bands(max(opt.f_min, 30.0), f_hi), kappa_s, t_first is not None))
         if t_first is None:
             t_first = _align_first_axle(recs[0], mp.reported_speed)
@@ -548,7 +577,7 @@ def _smooth_profile(prof):
     zu = np.interp(xu, x, z)
     if xu.size > 27:
         sos = signal.butter(8, 1 / (3 * dx), fs=1 / dx, output="sos")
-        zu = signal.sosfiltfilt(sos, zu)
+        zu = sosfiltfilt(sos, zu)
     return xu, zu
 
 
@@ -562,7 +591,7 @@ def _align_first_axle(rec: Record, speed: float) -> float:
     pa = rec.fw.pa
     t_ref = pa.t0 + 0.5 * pa.n / pa.fs
     fw = Forward(rec.fw.p, replace(pa, t_first=t_ref))
-    sim = signal.sosfiltfilt(rec.sos, fw.run(Extension()))
+    sim = sosfiltfilt(rec.sos, fw.run(Extension()))
     em, es = envelope(rec.meas_bp, pa.fs), envelope(sim, pa.fs)
     lag, _, _ = signals.align(em, es, pa.fs, max_lag_s=0.5 * pa.n / pa.fs)
     return t_ref - lag
@@ -597,7 +626,7 @@ def split_data(per_passage):
 # --------------------------------------------------------------------------- evidence
 def residual(ctx: Ctx, ext: Extension):
     r = ctx.recs[0]
-    sim = signal.sosfiltfilt(r.sos, r.fw.run(ext))
+    sim = sosfiltfilt(r.sos, r.fw.run(ext))
     return r.meas_bp - sim, sim
 
 
@@ -627,17 +656,17 @@ def impulses(ctx: Ctx, ext: Extension):
     hp = signal.butter(4, min(IMPACT_HP_HZ, 0.4 * fs) / (fs / 2), "highpass", output="sos")
     n = max(int(0.004 * fs), 1)
     box = np.ones(n) / n
-    det = signal.sosfiltfilt(hp, signal.sosfiltfilt(r.sos, r.fw.run(ext)))
+    det = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.run(ext)))
     shape = shape_from(rf, r, r.fw.f, v)
     plain = replace(ext, flats=(), joints=(), corrugation=(), hanging=None)
     rnd = 0.0
     for k in range(N_ROUGH):
-        a = signal.sosfiltfilt(hp, signal.sosfiltfilt(r.sos, r.fw.random_run(plain, ROUGH_SEED + k, shape)))
+        a = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.random_run(plain, ROUGH_SEED + k, shape)))
         rnd = rnd + a * a / N_ROUGH
     # the expectation over a window 5× longer than the impulse (the random realisations'
     # own scatter over 4 ms would otherwise set the threshold)
     pe = np.convolve(det * det, box, mode="same") + np.convolve(rnd, np.ones(5 * n) / (5 * n), mode="same")
-    pm = np.convolve(signal.sosfiltfilt(hp, r.meas_bp) ** 2, box, mode="same")
+    pm = np.convolve(sosfiltfilt(hp, r.meas_bp) ** 2, box, mode="same")
     thr = pe * 10 ** (IMPULSE_DB / 10)
     edge = int(0.1 * fs)
     z = np.where((np.arange(pm.size) >= edge) & (np.arange(pm.size) < pm.size - edge), pm / np.maximum(thr, 1e-300), 0.0)
@@ -679,11 +708,11 @@ def expected_power(ctx: Ctx, ext: Extension, rf: dict, tau: float = 0.05):
     for r in ctx.recs:
         n = max(int(tau * r.fs), 1)
         box = np.ones(n) / n
-        det = signal.sosfiltfilt(r.sos, r.fw.run(ext))
+        det = sosfiltfilt(r.sos, r.fw.run(ext))
         shape = shape_from(rf, r, r.fw.f, v)
         rnd = 0.0
         for k in range(N_ROUGH):
-            a = signal.sosfiltfilt(r.sos, r.fw.random_run(replace(ext, flats=(), joints=(), corrugation=(), hanging=None), ROUGH_SEED + k, shape))
+            a = sosfiltfilt(r.sos, r.fw.random_run(replace(ext, flats=(), joints=(), corrugation=(), hanging=None), ROUGH_SEED + k, shape))
             rnd = rnd + a * a / N_ROUGH
         pe = np.convolve(det * det + rnd, box, mode="same")
         pm = np.convolve(r.meas_bp ** 2, box, mode="same")

@@ -13,7 +13,7 @@ import numpy as np
 from scipy import signal
 
 from solvers.diagnosis.causes import REGISTRY
-from solvers.diagnosis.context import Ctx, impulses
+from solvers.diagnosis.context import Ctx, impulses, sosfiltfilt
 from solvers.diagnosis.model import Extension
 
 
@@ -57,7 +57,7 @@ def observe(cal: Ctx, val: Ctx, ext: Extension, per_passage):
     diffs = []
     for recs, vv, tf in per_passage:
         rr = recs[0]
-        sim_p = signal.sosfiltfilt(rr.sos, rr.fw.run(replace(ext, speed=ext.speed if ext.speed else None)))
+        sim_p = sosfiltfilt(rr.sos, rr.fw.run(replace(ext, speed=ext.speed if ext.speed else None)))
         f, Pm = signal.welch(rr.meas_bp, fs, nperseg=1024)
         _, Ps = signal.welch(sim_p, fs, nperseg=1024)
         d = 10 * np.log10((Pm + 1e-30) / (Ps + 1e-30))

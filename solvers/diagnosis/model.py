@@ -616,9 +616,10 @@ def _band_plan(B, pad, fs, v, lam_b):
     f_W = v|λ_b|/2π on each side. The window is M_b ≥ k_hi − k_lo + 1 + 2·BAND_MARGIN_C·f_W·T
     bins starting at bin k_a (possibly negative: a low band's product reaches below 0 Hz);
     the band signal is evaluated at M_b times t_j = j T/M_b of the same period. Returns a list
-    of (b, k_a, M_b, k, m, weights) with k the band's bins, m their places in the window and
-    the band weights (× 2 for the analytic signal); (b, 0, pad, k, k, ·) where the window
-    would not be smaller than the grid (that band at the full rate).
+    of (b, k_a, M_b, k, m, weights, places) with k the band's bins, m their places in the
+    window, the band weights (× 2 for the analytic signal) and where the window's bins go in
+    the half spectrum; k_a = 0, M_b = pad where the window would not be smaller than the
+    grid (that band at the full rate).
     """
     nb, nf = B.shape
     T = pad / fs
@@ -633,10 +634,16 @@ def _band_plan(B, pad, fs, v, lam_b):
         # band weight, doubled for the analytic signal (not at 0 Hz and Nyquist)
         wt = B[b, k] * np.where((k > 0) & (k < nf - 1), 2.0, 1.0)
         if M >= pad:
-            plan.append((b, 0, pad, k, k, wt))
-            continue
-        k_a = k_lo - (M - (k_hi - k_lo + 1)) // 2
-        plan.append((b, k_a, M, k, k - k_a, wt))
+            M, k_a = pad, 0
+        else:
+            k_a = k_lo - (M - (k_hi - k_lo + 1)) // 2
+        # where the window's bins land in the half spectrum: bin kk ≤ pad/2 as itself, a
+        # negative-frequency bin pad − kk' as the conjugate of kk' (the real part's Hermitian half)
+        kk = (k_a + np.arange(M)) % pad
+        pos = np.flatnonzero(kk < nf)
+        neg = (pad - kk) % pad
+        nq = np.flatnonzero(neg < nf)
+        plan.append((b, k_a, M, k, k - k_a, wt, (pos, kk[pos], nq, neg[nq])))
     return plan
 
 
@@ -646,7 +653,7 @@ def _plan_W(plan, T, dx, x_first, dx_sample, pad):
     with n = j·pad/M_b."""
     grid = np.arange(T.shape[1], dtype=float)
     out = []
-    for (b, k_a, M, _, _, _) in plan:
+    for (b, k_a, M, *_) in plan:
         u = np.abs(x_first + (np.arange(M) * (pad / M)) * dx_sample) / dx
         w = np.empty(M, np.complex64)
         w.real = np.interp(u, grid, T[b].real, right=0.0)
@@ -671,16 +678,15 @@ def _spatial_banded(G, W, plan, pad):
     nf = pad // 2 + 1
     Y = np.zeros(nf, complex)
     G = np.asarray(G)
-    for (b, k_a, M, k, m, wt), w in zip(plan, W):
+    for (b, k_a, M, k, m, wt, (ip, kp, iq, kq)), w in zip(plan, W):
         Z = np.zeros(M, np.complex64)
         Z[m] = G[k] * wt
-        s = sp_fft.fft(sp_fft.ifft(Z, overwrite_x=True) * w, overwrite_x=True)
-        kk = (k_a + np.arange(M)) % pad
-        pos = kk < nf
-        Y[kk[pos]] += 0.5 * s[pos]
-        neg = (pad - kk) % pad
-        nq = neg < nf
-        Y[neg[nq]] += 0.5 * np.conj(s[nq])
+        z = sp_fft.ifft(Z, overwrite_x=True)
+        z *= w
+        s = sp_fft.fft(z, overwrite_x=True)
+        s *= 0.5
+        Y[kp] += s[ip]
+        Y[kq] += np.conj(s[iq])
     return Y
 
 

@@ -160,3 +160,21 @@ def test_baseline_wander_makes_the_verdict_unexplained():
     rec = TimeSeries(channel=ch, quantity="acceleration", unit="m/s^2", fs=fs, t0=0.0, data=band + brown)
     (why,) = wander_reasons(_input(nominal, [{"records": [rec], "reported_speed": 20.0}]).passages, 20.0, 1000.0)
     assert f"passages[0] channel {ch!r}" in why and "wanders" in why and "below 5 Hz" in why
+
+
+def test_the_cached_filtfilt_is_scipys():
+    """context.sosfiltfilt (sosfilt_zi computed once per filter) gives scipy's sosfiltfilt
+    bit for bit: the same operations in the same order; any departure (padding length,
+    initial conditions) would show at the record's ends at O(1e-3) of the signal."""
+    import numpy as np
+    from scipy import signal
+
+    from solvers.diagnosis.context import sosfiltfilt
+    rng = np.random.default_rng(3)
+    for sos in (signal.butter(4, [20, 1000], "bandpass", fs=4096, output="sos"),
+                signal.butter(4, 150 / 2048, "highpass", output="sos"),
+                signal.butter(2, 300, fs=5120, output="sos")):
+        for n in (40, 5000):
+            x = rng.standard_normal(n).cumsum()
+            assert np.array_equal(sosfiltfilt(sos, x), signal.sosfiltfilt(sos, x))
+            assert np.array_equal(sosfiltfilt(sos, x), signal.sosfiltfilt(sos, x))   # cached zi

@@ -21,9 +21,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, signal
+from scipy import optimize
 
-from solvers.diagnosis.context import Ctx, envelope, misfit
+from solvers.diagnosis.context import Ctx, envelope, misfit, sosfiltfilt
 from solvers.diagnosis.inputs import PRIMARY_METRIC
 from solvers.diagnosis.model import Extension
 
@@ -143,8 +143,8 @@ def energy_matched_amplitude(ctx, base, make, a0):
     """
     r = ctx.recs[0]
     w = slice(ctx.i0, ctx.i1)
-    b0 = signal.sosfiltfilt(r.sos, r.fw.run(base))[w]
-    y = signal.sosfiltfilt(r.sos, r.fw.run(base.merged(make(a0))))[w] - b0
+    b0 = sosfiltfilt(r.sos, r.fw.run(base))[w]
+    y = sosfiltfilt(r.sos, r.fw.run(base.merged(make(a0))))[w] - b0
     env = envelope(y, r.fs, 0.01)
     m = env > 0.2 * env.max()
     if not m.any() or not np.any(y[m]):

@@ -11,10 +11,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import optimize, signal
+from scipy import optimize
 
 from solvers.diagnosis.causes.base import Cause, Fit, energy_matched_amplitude, inside
-from solvers.diagnosis.context import Ctx, misfit, misfit_vectors
+from solvers.diagnosis.context import Ctx, misfit, misfit_vectors, sosfiltfilt
 from solvers.diagnosis.model import Extension
 
 #: Longest corrugation wavelength fitted [m] (long-pitch corrugation, Grassie & Kalousek 1993).
@@ -98,10 +98,10 @@ def _corr_lstsq(ctx, base, lam, a):
     w = slice(ctx.i0, ctx.i1)
     key = ("b0", ctx.i0, ctx.i1, repr(base))
     if key not in r.cache:
-        r.cache[key] = signal.sosfiltfilt(r.sos, r.fw.run(base))[w]
+        r.cache[key] = sosfiltfilt(r.sos, r.fw.run(base))[w]
     b0 = r.cache[key]
-    ys = signal.sosfiltfilt(r.sos, r.fw.run(base.merged(Extension(corrugation=((lam, a, 0.0),)))))[w] - b0
-    yc = signal.sosfiltfilt(r.sos, r.fw.run(base.merged(Extension(corrugation=((lam, a, math.pi / 2),)))))[w] - b0
+    ys = sosfiltfilt(r.sos, r.fw.run(base.merged(Extension(corrugation=((lam, a, 0.0),)))))[w] - b0
+    yc = sosfiltfilt(r.sos, r.fw.run(base.merged(Extension(corrugation=((lam, a, math.pi / 2),)))))[w] - b0
     y = r.meas_bp[w] - b0
     A = np.stack([ys, yc], axis=1)
     coef, *_ = np.linalg.lstsq(A, y, rcond=None)
@@ -130,9 +130,9 @@ def _fit_phase(ctx, base, lam, a):
     e_c = base.merged(Extension(corrugation=((lam, a, math.pi / 2),)))
     r = ctx.recs[0]
     w = slice(ctx.i0, ctx.i1)
-    b0 = signal.sosfiltfilt(r.sos, r.fw.run(base))[w]
-    ys = signal.sosfiltfilt(r.sos, r.fw.run(e_s))[w] - b0
-    yc = signal.sosfiltfilt(r.sos, r.fw.run(e_c))[w] - b0
+    b0 = sosfiltfilt(r.sos, r.fw.run(base))[w]
+    ys = sosfiltfilt(r.sos, r.fw.run(e_s))[w] - b0
+    yc = sosfiltfilt(r.sos, r.fw.run(e_c))[w] - b0
     y = r.meas_bp[w] - b0
     A = np.stack([ys, yc], axis=1)
     coef, *_ = np.linalg.lstsq(A, y, rcond=None)

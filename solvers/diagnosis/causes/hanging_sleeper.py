@@ -12,7 +12,7 @@ import numpy as np
 from scipy import signal
 
 from solvers.diagnosis.causes.base import Cause, Fit, minimize_scalar
-from solvers.diagnosis.context import Ctx, misfit
+from solvers.diagnosis.context import Ctx, misfit, sosfiltfilt
 from solvers.diagnosis.model import Extension
 
 
@@ -25,7 +25,7 @@ class HangingSleeper(Cause):
     def evidence(self, obs) -> dict:
         fs, r0, p, cal, v, t, ext = obs.fs, obs.r0, obs.p, obs.cal, obs.v, obs.t, obs.ext
         sos_lo = signal.butter(4, 300 / (fs / 2), output="sos")
-        ml, sl = signal.sosfiltfilt(sos_lo, r0.meas), signal.sosfiltfilt(sos_lo, r0.fw.run(ext))
+        ml, sl = sosfiltfilt(sos_lo, r0.meas), sosfiltfilt(sos_lo, r0.fw.run(ext))
         amp = []
         for d in p.axles:
             tk = cal.t_first + d / v

@@ -10,10 +10,9 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from scipy import signal
 
 from solvers.diagnosis.causes.base import Cause, Fit, minimize_scalar
-from solvers.diagnosis.context import WAVEFORM_KNOWN_RMSD, Ctx, envelope, envelope_terms, misfit
+from solvers.diagnosis.context import WAVEFORM_KNOWN_RMSD, Ctx, envelope, envelope_terms, misfit, sosfiltfilt
 from solvers.diagnosis.model import Extension
 
 
@@ -28,11 +27,11 @@ class SpeedError(Cause):
         em = envelope(r0.meas_bp, fs)
         best = (1.0, -np.inf)
         for fct in np.linspace(0.85, 1.15, 13):
-            es = envelope(signal.sosfiltfilt(r0.sos, r0.fw.run(replace(ext, speed=cal.speed * fct))), fs)
+            es = envelope(sosfiltfilt(r0.sos, r0.fw.run(replace(ext, speed=cal.speed * fct))), fs)
             c = float(np.corrcoef(em, es)[0, 1])
             if c > best[1]:
                 best = (float(fct), c)
-        e1 = float(np.corrcoef(em, envelope(signal.sosfiltfilt(r0.sos, r0.fw.run(ext)), fs))[0, 1])
+        e1 = float(np.corrcoef(em, envelope(sosfiltfilt(r0.sos, r0.fw.run(ext)), fs))[0, 1])
         return {"speed_factor_estimate": best[0], "envelope_correlation_best": best[1],
                 "envelope_correlation_reported": e1, "score": (best[1] - e1) * 10}
 
