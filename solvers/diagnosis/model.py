@@ -45,6 +45,7 @@ Model extensions (the candidate causes of the catalogue) enter as an :class:`Ext
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import Optional
@@ -222,6 +223,13 @@ def flat_profile(s_wheel, length, R):
     return np.where(inside, -0.5 * d * (1 - np.cos(2 * np.pi * s_wheel / length)), 0.0)
 
 
+def _frozen(*arrays):
+    for a in arrays:
+        a.setflags(write=False)
+    return arrays
+
+
+@functools.lru_cache(maxsize=64)
 def support_irregularity(p: Params, ballast_factor: float = 1.0, n_pts: int = 24):
     """Equivalent irregularity of the discrete supports (sleeper-passing excitation) [m].
 
@@ -240,7 +248,9 @@ def support_irregularity(p: Params, ballast_factor: float = 1.0, n_pts: int = 24
     xi = np.arange(ne_bay + 1) * le
     xf = np.linspace(0, p.s, n_pts + 1)
     wf = np.interp(xf, xi, wq)
-    return xf, -(wf - np.mean(wf[:-1]))
+    # cached (a static FE solve; every new speed or first-axle time of a fit asked for it
+    # again): read-only arrays
+    return _frozen(xf, -(wf - np.mean(wf[:-1])))
 
 
 def _fe_static(p: Params, ballast_factor: float, void: bool, loads_at):
@@ -274,6 +284,7 @@ def _fe_static(p: Params, ballast_factor: float, void: bool, loads_at):
     return x, W[0::2]
 
 
+@functools.lru_cache(maxsize=16)
 def void_influence(p: Params, ballast_factor: float = 1.0):
     """Influence lines of the rail deflection at the middle rail seat [m/N] against load position.
 
@@ -285,7 +296,7 @@ def void_influence(p: Params, ballast_factor: float = 1.0):
     mid = (nb // 2) * ne_bay
     x, Wv = _fe_static(p, ballast_factor, True, [mid])
     _, Wn = _fe_static(p, ballast_factor, False, [mid])
-    return x, Wv[:, 0], Wn[:, 0]
+    return _frozen(x, Wv[:, 0].copy(), Wn[:, 0].copy())
 
 
 def irregularity(p: Params, pa: Passage, ext: Extension, X: np.ndarray, k: int, support=None) -> np.ndarray:
