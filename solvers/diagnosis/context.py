@@ -102,16 +102,17 @@ def _band_power(P, f, bands):
     band with no bin takes its nearest bin(s) to the band centre. The bins of a band are a
     contiguous slice (``f`` is sorted), so no mask over all bins is built per band."""
     lo, hi = bands
-    out = np.empty(lo.size)
     i0 = np.searchsorted(f, lo, side="left")
     i1 = np.searchsorted(f, hi, side="left")
-    for i in range(lo.size):
-        if i1[i] > i0[i]:
-            out[i] = np.mean(P[i0[i]:i1[i]])
-        else:
-            c = math.sqrt(lo[i] * hi[i])
-            m = np.abs(f - c) == np.min(np.abs(f - c))
-            out[i] = np.mean(P[m])
+    # the sums over [i0, i1) of every band at once (even places of the reduction; a zero
+    # appended so that i1 = len(P) is a valid index)
+    cnt = i1 - i0
+    sums = np.add.reduceat(np.append(P, 0.0), np.stack([i0, i1], axis=1).ravel())[0::2]
+    out = sums / np.maximum(cnt, 1)
+    for i in np.flatnonzero(cnt <= 0):
+        c = math.sqrt(lo[i] * hi[i])
+        m = np.abs(f - c) == np.min(np.abs(f - c))
+        out[i] = np.mean(P[m])
     return out
 
 
