@@ -627,9 +627,9 @@ def _band_plan(B, pad, fs, v, lam_b):
     f_W = v|λ_b|/2π on each side. The window is M_b ≥ k_hi − k_lo + 1 + 2·BAND_MARGIN_C·f_W·T
     bins starting at bin k_a (possibly negative: a low band's product reaches below 0 Hz);
     the band signal is evaluated at M_b times t_j = j T/M_b of the same period. Returns a list
-    of (b, k_a, M_b, k, m, weights, places) with k the band's bins, m their places in the
-    window, the band weights (× 2 for the analytic signal) and where the window's bins go in
-    the half spectrum; k_a = 0, M_b = pad where the window would not be smaller than the
+    of (b, k_a, M_b, k, m, weights, places) with k the band's bins (a slice), m their places
+    in the window, the band weights (× 2 for the analytic signal) and where the window's bins
+    go in the half spectrum; k_a = 0, M_b = pad where the window would not be smaller than the
     grid (that band at the full rate).
     """
     nb, nf = B.shape
@@ -650,11 +650,18 @@ def _band_plan(B, pad, fs, v, lam_b):
             k_a = k_lo - (M - (k_hi - k_lo + 1)) // 2
         # where the window's bins land in the half spectrum: bin kk ≤ pad/2 as itself, a
         # negative-frequency bin pad − kk' as the conjugate of kk' (the real part's Hermitian half)
-        kk = (k_a + np.arange(M)) % pad
-        pos = np.flatnonzero(kk < nf)
-        neg = (pad - kk) % pad
-        nq = np.flatnonzero(neg < nf)
-        plan.append((b, k_a, M, k, k - k_a, wt, (pos, kk[pos], nq, neg[nq])))
+        if M < pad and -k_a <= nf - 2 and k_a + M <= pad - 1:
+            # the window's bins j = k_a … k_a + M − 1 fall into three runs of the half
+            # spectrum: j < 0 (conjugate, at −j), 0 ≤ j ≤ pad/2 (itself; 0 Hz and Nyquist
+            # also conjugate), j > pad/2 (conjugate, at pad − j): slices, no gathers
+            places = ("slices", max(k_a, 0), min(k_a + M, nf))
+        else:
+            kk = (k_a + np.arange(M)) % pad
+            pos = np.flatnonzero(kk < nf)
+            neg = (pad - kk) % pad
+            nq = np.flatnonzero(neg < nf)
+            places = ("index", pos, kk[pos], nq, neg[nq])
+        plan.append((b, k_a, M, slice(k_lo, k_hi + 1), slice(k_lo - k_a, k_hi - k_a + 1), wt, places))
     return plan
 
 
@@ -689,15 +696,28 @@ def _spatial_banded(G, W, plan, pad):
     nf = pad // 2 + 1
     Y = np.zeros(nf, complex)
     G = np.asarray(G)
-    for (b, k_a, M, k, m, wt, (ip, kp, iq, kq)), w in zip(plan, W):
+    for (b, k_a, M, k, m, wt, places), w in zip(plan, W):
         Z = np.zeros(M, np.complex64)
         Z[m] = G[k] * wt
         z = sp_fft.ifft(Z, overwrite_x=True)
         z *= w
         s = sp_fft.fft(z, overwrite_x=True)
         s *= 0.5
-        Y[kp] += s[ip]
-        Y[kq] += np.conj(s[iq])
+        if places[0] == "index":
+            _, ip, kp, iq, kq = places
+            Y[kp] += s[ip]
+            Y[kq] += np.conj(s[iq])
+            continue
+        _, j0, j1 = places
+        Y[j0:j1] += s[j0 - k_a:j1 - k_a]
+        if k_a < 0:                                   # j = k_a … −1 → Y[−j]
+            Y[1:1 - k_a] += np.conj(s[-k_a - 1::-1])
+        if j0 == 0:                                   # 0 Hz: its own conjugate
+            Y[0] += np.conj(s[-k_a])
+        if j1 == nf:                                  # Nyquist: its own conjugate
+            Y[nf - 1] += np.conj(s[nf - 1 - k_a])
+        if k_a + M > nf:                              # j = nf … k_a + M − 1 → Y[pad − j]
+            Y[pad - k_a - M + 1:nf - 1] += np.conj(s[M - 1:nf - k_a - 1:-1])
     return Y
 
 
