@@ -561,6 +561,19 @@ class Forward:
         ``S_WHITE`` [m²/(cycle/m)] up to the wavenumber of the record's Nyquist frequency."""
         g = self._geometry(ext)
         v = ext.speed if ext.speed is not None else self.pa.speed
+        # the realisation depends on the seed and the positions (speed, first-axle time), not
+        # on the track factors: cached apart from the geometry (a stiffness or damping scan
+        # drew the same rail again at every trial factor)
+        t_first = ext.t_first if ext.t_first is not None else self.pa.t_first
+        key = (seed, v, t_first)
+        cache = self.__dict__.setdefault("_rough", {})
+        if key not in cache:
+            if len(cache) > 16:
+                cache.clear()
+            cache[key] = _frozen(*self._white_roughness(g, v, seed))
+        return cache[key]
+
+    def _white_roughness(self, g, v, seed):
         X = self.pa.sensor_x + g["x0e"][:g["n_e"]]
         # grid of a quarter of the travel per sample: linear interpolation then attenuates the
         # top of the band (f = fs/2) by < 0.1 dB
