@@ -837,15 +837,35 @@ def _contact_loop(ush, vsh, kern, kernv, gap, kb, cb):
     solved implicitly. (A backward-difference velocity put a half-sample lag on the ballast
     damping, which at 200 Hz exceeds the ballast stiffness: 7 % error in the linear limit.)
     """
+    ush, vsh = np.ascontiguousarray(ush, float), np.ascontiguousarray(vsh, float)
+    kern, kernv = np.ascontiguousarray(kern, float), np.ascontiguousarray(kernv, float)
+    idx = np.flatnonzero(ush > gap - 0.5 * abs(gap))
+    start = int(idx[0]) if idx.size else ush.size
+    return _compiled_contact_kernel()(ush, vsh, kern, kernv, float(gap), float(kb), float(cb), start)
+
+
+_CONTACT_KERNEL = []
+
+
+def _compiled_contact_kernel():
+    """:func:`_contact_kernel` compiled by numba on first use (imported only then: a diagnosis
+    pays the compiler's start-up once, other users of this module never)."""
+    if not _CONTACT_KERNEL:
+        import numba
+        _CONTACT_KERNEL.append(numba.njit(cache=True, nogil=True, fastmath=False)(_contact_kernel))
+    return _CONTACT_KERNEL[0]
+
+
+def _contact_kernel(ush, vsh, kern, kernv, gap, kb, cb, start):
+    """The sample loop of :func:`_contact_loop` (run compiled): the same operations in the
+    same order as the NumPy loop it replaced (bit-identical), which took 40–250 ms a call in
+    Python — and a model holding a voided sleeper calls it on every run of every later fit."""
     n, L = ush.size, kern.size
-    k0, kv0 = float(kern[0]), float(kernv[0])
+    k0, kv0 = kern[0], kernv[0]
     c = np.zeros(n + L)
     cv = np.zeros(n + L)
     F = np.zeros(n)
-    idx = np.flatnonzero(ush > gap - 0.5 * abs(gap))
-    start = int(idx[0]) if idx.size else n
     den = 1.0 + kb * k0 + cb * kv0
-    tail, tailv = kern[1:], kernv[1:]
     for i in range(start, n):
         a = ush[i] - c[i]
         if a <= gap:
@@ -853,8 +873,9 @@ def _contact_loop(ush, vsh, kern, kernv, gap, kb, cb):
         Fi = (kb * (a - gap) + cb * (vsh[i] - cv[i])) / den
         if Fi > 0.0:
             F[i] = Fi
-            c[i + 1:i + L] += Fi * tail
-            cv[i + 1:i + L] += Fi * tailv
+            for j in range(1, L):
+                c[i + j] += Fi * kern[j]
+                cv[i + j] += Fi * kernv[j]
     return F
 
 

@@ -266,3 +266,19 @@ def test_banded_spatial_factor_matches_the_full_rate_one(p, speed):
     banded_k = np.fft.irfft(M._spatial_banded(Gk, fw._wheel_W_banded(g, 2), g["plan"], fw.pad), fw.pad)
     err_k = np.std(banded_k[:pa.n] - full_k[:pa.n]) / np.std(full_k[:pa.n])
     assert err_k < BANDED_TOL_WHEEL, err_k
+
+
+def test_compiled_contact_loop_is_the_python_loop(p):
+    """The voided sleeper's contact loop runs compiled (numba); the compiled kernel gives the
+    plain-Python loop's numbers bit for bit (no fast-math: the same operations, same order)."""
+    rng = np.random.default_rng(5)
+    n, L = 3000, 200
+    u = 1e-4 * np.sin(np.arange(n) / 150.0) + 1e-6 * rng.standard_normal(n)
+    v = np.gradient(u) * 4096
+    kern = 1e-9 * np.exp(-np.arange(L) / 40.0)
+    kernv = np.gradient(kern) * 4096
+    start = int(np.flatnonzero(u > 0.5e-4)[0])
+    args = (u, v, kern, kernv, 0.5e-4, p.k_b, p.c_b, start)
+    F_py = M._contact_kernel(*args)
+    assert np.count_nonzero(F_py) > 100            # the contact closes and opens
+    assert np.array_equal(M._compiled_contact_kernel()(*args), F_py)
