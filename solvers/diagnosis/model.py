@@ -45,6 +45,7 @@ Model extensions (the candidate causes of the catalogue) enter as an :class:`Ext
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import Optional
@@ -224,6 +225,13 @@ def flat_profile(s_wheel, length, R):
     return np.where(inside, -0.5 * d * (1 - np.cos(2 * np.pi * s_wheel / length)), 0.0)
 
 
+def _frozen(*arrays):
+    for a in arrays:
+        a.setflags(write=False)
+    return arrays
+
+
+@functools.lru_cache(maxsize=64)
 def support_irregularity(p: Params, ballast_factor: float = 1.0, n_pts: int = 24):
     """Equivalent irregularity of the discrete supports (sleeper-passing excitation) [m].
 
@@ -242,7 +250,9 @@ def support_irregularity(p: Params, ballast_factor: float = 1.0, n_pts: int = 24
     xi = np.arange(ne_bay + 1) * le
     xf = np.linspace(0, p.s, n_pts + 1)
     wf = np.interp(xf, xi, wq)
-    return xf, -(wf - np.mean(wf[:-1]))
+    # cached (a static FE solve; every new speed or first-axle time of a fit asked for it
+    # again): read-only arrays
+    return _frozen(xf, -(wf - np.mean(wf[:-1])))
 
 
 def _fe_static(p: Params, ballast_factor: float, void: bool, loads_at):
@@ -276,6 +286,7 @@ def _fe_static(p: Params, ballast_factor: float, void: bool, loads_at):
     return x, W[0::2]
 
 
+@functools.lru_cache(maxsize=16)
 def void_influence(p: Params, ballast_factor: float = 1.0):
     """Influence lines of the rail deflection at the middle rail seat [m/N] against load position.
 
@@ -287,7 +298,7 @@ def void_influence(p: Params, ballast_factor: float = 1.0):
     mid = (nb // 2) * ne_bay
     x, Wv = _fe_static(p, ballast_factor, True, [mid])
     _, Wn = _fe_static(p, ballast_factor, False, [mid])
-    return x, Wv[:, 0], Wn[:, 0]
+    return _frozen(x, Wv[:, 0].copy(), Wn[:, 0].copy())
 
 
 def joint_positions(joint, X) -> np.ndarray:
@@ -414,8 +425,10 @@ class Forward:
         g = {"x": xs, "T": T, "dx": dx, "W": {}, "H": self._filter(f_e, ext), "u_qs": u_qs,
              "support": support_irregularity(p, ext.ballast_factor),
              "m0": m0, "n_e": n_e, "pad_e": pad_e, "f_e": f_e, "x0e": x0e, "taper_e": taper,
-             "B_e": self._bands_on(pad_e, f_e), "W0": self._table(T, dx, x0e),
+             "B_e": self._bands_on(pad_e, f_e), "lam_b": lam_b, "v": v,
              "ext": ext, "comb": np.exp(-2j * np.pi * f_e[:, None] * taus[None, :]).sum(axis=1)}
+        g["plan_e"] = _band_plan(g["B_e"], pad_e, fs, v, lam_b)
+        g["W0"] = _plan_W(g["plan_e"], T, dx, x0e[0], v / fs, pad_e)
         if len(self._geo) > 8:
             self._geo.clear()
         self._geo[key] = g
@@ -442,10 +455,20 @@ class Forward:
         return W
 
     def _wheel_W(self, g, k: int):
-        """Spatial factor of wheel k on the record's padded grid (per-wheel path, cached)."""
+        """Spatial factor of wheel k on the record's padded grid (full rate, cached)."""
         if k not in g["W"]:
             g["W"][k] = self._table(g["T"], g["dx"], g["x"][k])
         return g["W"][k]
+
+    def _wheel_W_banded(self, g, k: int):
+        """Spatial factor of wheel k at the band signals' own rates (per-wheel path, cached)."""
+        key = ("banded", k)
+        if key not in g["W"]:
+            if "plan" not in g:
+                g["plan"] = _band_plan(self.B, self.pad, self.pa.fs, g["v"], g["lam_b"])
+            x = g["x"][k]
+            g["W"][key] = _plan_W(g["plan"], g["T"], g["dx"], x[0], g["v"] / self.pa.fs, self.pad)
+        return g["W"][key]
 
     def _rail_spectrum(self, g, r0):
         """Spectrum on the extended grid of the response to a rail-fixed irregularity r0 [m]
@@ -459,8 +482,8 @@ class Forward:
         """Padded record-grid response Σ_k y_0(t − τ_k) of the first wheel's response spectrum
         G_e (extended grid) spread by the spatial factor and the axle comb."""
         pad_e, m0 = g["pad_e"], g["m0"]
-        y0 = self._spatial(G_e, g["W0"], g["B_e"], pad_e)
-        y = np.fft.irfft(np.fft.rfft(y0) * g["comb"], pad_e)
+        Y0 = _spatial_banded(G_e, g["W0"], g["plan_e"], pad_e)
+        y = np.fft.irfft(Y0 * g["comb"], pad_e)
         return y[m0:m0 + self.pad]
 
     def _response(self, g, ext: Extension, profile: bool):
@@ -484,7 +507,7 @@ class Forward:
                     continue
                 r = (r - np.mean(r[:n])) * self.taper
                 G = np.fft.rfft(r) * self._record_H(g)
-                a += self._spatial(G, self._wheel_W(g, k), self.B, self.pad)
+                a += np.fft.irfft(_spatial_banded(G, self._wheel_W_banded(g, k), g.get("plan"), self.pad), self.pad)
         return a
 
     def _record_H(self, g):
@@ -508,7 +531,10 @@ class Forward:
     @staticmethod
     def _spatial(G, W, B, pad):
         """Σ_b Re{W_b(t) z_b(t)}: z_b the analytic signal of band b of the spectrum G, W_b(t) =
-        N(x_k(t), ω_b) the complex spatial factor at the band centre (padded time signal)."""
+        N(x_k(t), ω_b) the complex spatial factor at the band centre (padded time signal).
+
+        Every band at the full rate: the reference of :func:`_spatial_banded`, which the
+        forward model uses (tests/diagnosis/test_model.py compares the two)."""
         nb, nf = B.shape
         # single precision (relative error ~1e-7, far below the model's) halves the cost of
         # the band signals, which dominate a diagnosis
@@ -556,6 +582,19 @@ class Forward:
         ``S_WHITE`` [m²/(cycle/m)] up to the wavenumber of the record's Nyquist frequency."""
         g = self._geometry(ext)
         v = ext.speed if ext.speed is not None else self.pa.speed
+        # the realisation depends on the seed and the positions (speed, first-axle time), not
+        # on the track factors: cached apart from the geometry (a stiffness or damping scan
+        # drew the same rail again at every trial factor)
+        t_first = ext.t_first if ext.t_first is not None else self.pa.t_first
+        key = (seed, v, t_first)
+        cache = self.__dict__.setdefault("_rough", {})
+        if key not in cache:
+            if len(cache) > 16:
+                cache.clear()
+            cache[key] = _frozen(*self._white_roughness(g, v, seed))
+        return cache[key]
+
+    def _white_roughness(self, g, v, seed):
         X = self.pa.sensor_x + g["x0e"][:g["n_e"]]
         # grid of a quarter of the travel per sample: linear interpolation then attenuates the
         # top of the band (f = fs/2) by < 0.1 dB
@@ -605,6 +644,116 @@ class Forward:
             G = G * np.interp(g["f_e"], self.f, np.asarray(shape, float))
         a = self._comb_response(g, G)
         return _chain(a, self.pa.fs, ext)[:self.pa.n]
+
+#: Margin of a band's window beyond the band's own bins, as a multiple of the bandwidth
+#: v|λ_b|/(2π) [Hz] of its spatial factor W_b(t) = N(v t, ω_b): N is the beam's Green's
+#: function, whose spectrum in the wavenumber κ falls as 1/(κ⁴ + 4λ⁴), so beyond C·|λ| it is
+#: below ~(√2/C)⁴ of its peak (C = 6: 3e-3). Measured against the full-rate band signals:
+#: tests/diagnosis/test_model.py::test_banded_spatial_factor_matches_the_full_rate_one.
+BAND_MARGIN_C = 6.0
+
+
+def _band_plan(B, pad, fs, v, lam_b):
+    """Windows of the band signals at their own rates, for :func:`_spatial_banded`.
+
+    Band b occupies the bins [k_lo, k_hi] of the padded grid (pad points, period T = pad/fs,
+    bin spacing 1/T); its product with the spatial factor W_b(t) spreads by W_b's bandwidth
+    f_W = v|λ_b|/2π on each side. The window is M_b ≥ k_hi − k_lo + 1 + 2·BAND_MARGIN_C·f_W·T
+    bins starting at bin k_a (possibly negative: a low band's product reaches below 0 Hz);
+    the band signal is evaluated at M_b times t_j = j T/M_b of the same period. Returns a list
+    of (b, k_a, M_b, k, m, weights, places) with k the band's bins (a slice), m their places
+    in the window, the band weights (× 2 for the analytic signal) and where the window's bins
+    go in the half spectrum; k_a = 0, M_b = pad where the window would not be smaller than the
+    grid (that band at the full rate).
+    """
+    nb, nf = B.shape
+    T = pad / fs
+    plan = []
+    for b in range(nb):
+        k = np.flatnonzero(B[b] > 0)
+        if k.size == 0:
+            continue
+        k_lo, k_hi = int(k[0]), int(k[-1])
+        mg = int(math.ceil(BAND_MARGIN_C * v * abs(complex(lam_b[b])) / (2 * np.pi) * T)) + 2
+        M = next_fast_len(k_hi - k_lo + 1 + 2 * mg)
+        # band weight, doubled for the analytic signal (not at 0 Hz and Nyquist)
+        wt = B[b, k] * np.where((k > 0) & (k < nf - 1), 2.0, 1.0)
+        if M >= pad:
+            M, k_a = pad, 0
+        else:
+            k_a = k_lo - (M - (k_hi - k_lo + 1)) // 2
+        # where the window's bins land in the half spectrum: bin kk ≤ pad/2 as itself, a
+        # negative-frequency bin pad − kk' as the conjugate of kk' (the real part's Hermitian half)
+        if M < pad and -k_a <= nf - 2 and k_a + M <= pad - 1:
+            # the window's bins j = k_a … k_a + M − 1 fall into three runs of the half
+            # spectrum: j < 0 (conjugate, at −j), 0 ≤ j ≤ pad/2 (itself; 0 Hz and Nyquist
+            # also conjugate), j > pad/2 (conjugate, at pad − j): slices, no gathers
+            places = ("slices", max(k_a, 0), min(k_a + M, nf))
+        else:
+            kk = (k_a + np.arange(M)) % pad
+            pos = np.flatnonzero(kk < nf)
+            neg = (pad - kk) % pad
+            nq = np.flatnonzero(neg < nf)
+            places = ("index", pos, kk[pos], nq, neg[nq])
+        plan.append((b, k_a, M, slice(k_lo, k_hi + 1), slice(k_lo - k_a, k_hi - k_a + 1), wt, places))
+    return plan
+
+
+def _plan_W(plan, T, dx, x_first, dx_sample, pad):
+    """Spatial factor of each band of ``plan`` at its window's times: N(x(t_j), ω_b) from the
+    table T (as :meth:`Forward._table`), x linear in the sample index: x_first + n·dx_sample
+    with n = j·pad/M_b."""
+    grid = np.arange(T.shape[1], dtype=float)
+    out = []
+    for (b, k_a, M, *_) in plan:
+        u = np.abs(x_first + (np.arange(M) * (pad / M)) * dx_sample) / dx
+        w = np.empty(M, np.complex64)
+        w.real = np.interp(u, grid, T[b].real, right=0.0)
+        w.imag = np.interp(u, grid, T[b].imag, right=0.0)
+        out.append(w)
+    return out
+
+
+def _spatial_banded(G, W, plan, pad):
+    """Half spectrum (rfft layout, pad/2 + 1 bins) of Σ_b Re{W_b(t) z_b(t)} — the quantity
+    of :meth:`Forward._spatial` — with every band signal at its own rate.
+
+    z_b(t) = (1/pad) Σ_k Z_k e^{2πikt/T} (Z = 2 G B_b, the analytic signal) occupies only the
+    band's bins, so on the window [k_a, k_a + M) it is z_b(t_j) = e^{2πi k_a t_j/T} (M/pad)
+    ifft_M(Z[k_a:k_a+M])_j at t_j = jT/M; the product with W_b(t_j) is transformed back by
+    fft_M, and the scalings cancel: bins k_a + m of the full two-sided spectrum of W_b z_b
+    are fft_M(W_b · ifft_M(Z_window))_m, exact for the part of the product inside the window
+    (the rest, beyond BAND_MARGIN_C spatial bandwidths, folds back into it). The real part
+    of the sum is the Hermitian part of the two-sided spectrum. Cost: Σ_b M_b instead of
+    n_bands × pad points (4–6× fewer with half-octave bands).
+    """
+    nf = pad // 2 + 1
+    Y = np.zeros(nf, complex)
+    G = np.asarray(G)
+    for (b, k_a, M, k, m, wt, places), w in zip(plan, W):
+        Z = np.zeros(M, np.complex64)
+        Z[m] = G[k] * wt
+        z = sp_fft.ifft(Z, overwrite_x=True)
+        z *= w
+        s = sp_fft.fft(z, overwrite_x=True)
+        s *= 0.5
+        if places[0] == "index":
+            _, ip, kp, iq, kq = places
+            Y[kp] += s[ip]
+            Y[kq] += np.conj(s[iq])
+            continue
+        _, j0, j1 = places
+        Y[j0:j1] += s[j0 - k_a:j1 - k_a]
+        if k_a < 0:                                   # j = k_a … −1 → Y[−j]
+            Y[1:1 - k_a] += np.conj(s[-k_a - 1::-1])
+        if j0 == 0:                                   # 0 Hz: its own conjugate
+            Y[0] += np.conj(s[-k_a])
+        if j1 == nf:                                  # Nyquist: its own conjugate
+            Y[nf - 1] += np.conj(s[nf - 1 - k_a])
+        if k_a + M > nf:                              # j = nf … k_a + M − 1 → Y[pad − j]
+            Y[pad - k_a - M + 1:nf - 1] += np.conj(s[M - 1:nf - k_a - 1:-1])
+    return Y
+
 
 
 def simulate(p: Params, pa: Passage, ext: Extension = Extension()) -> np.ndarray:
@@ -709,15 +858,35 @@ def _contact_loop(ush, vsh, kern, kernv, gap, kb, cb):
     solved implicitly. (A backward-difference velocity put a half-sample lag on the ballast
     damping, which at 200 Hz exceeds the ballast stiffness: 7 % error in the linear limit.)
     """
+    ush, vsh = np.ascontiguousarray(ush, float), np.ascontiguousarray(vsh, float)
+    kern, kernv = np.ascontiguousarray(kern, float), np.ascontiguousarray(kernv, float)
+    idx = np.flatnonzero(ush > gap - 0.5 * abs(gap))
+    start = int(idx[0]) if idx.size else ush.size
+    return _compiled_contact_kernel()(ush, vsh, kern, kernv, float(gap), float(kb), float(cb), start)
+
+
+_CONTACT_KERNEL = []
+
+
+def _compiled_contact_kernel():
+    """:func:`_contact_kernel` compiled by numba on first use (imported only then: a diagnosis
+    pays the compiler's start-up once, other users of this module never)."""
+    if not _CONTACT_KERNEL:
+        import numba
+        _CONTACT_KERNEL.append(numba.njit(cache=True, nogil=True, fastmath=False)(_contact_kernel))
+    return _CONTACT_KERNEL[0]
+
+
+def _contact_kernel(ush, vsh, kern, kernv, gap, kb, cb, start):
+    """The sample loop of :func:`_contact_loop` (run compiled): the same operations in the
+    same order as the NumPy loop it replaced (bit-identical), which took 40–250 ms a call in
+    Python — and a model holding a voided sleeper calls it on every run of every later fit."""
     n, L = ush.size, kern.size
-    k0, kv0 = float(kern[0]), float(kernv[0])
+    k0, kv0 = kern[0], kernv[0]
     c = np.zeros(n + L)
     cv = np.zeros(n + L)
     F = np.zeros(n)
-    idx = np.flatnonzero(ush > gap - 0.5 * abs(gap))
-    start = int(idx[0]) if idx.size else n
     den = 1.0 + kb * k0 + cb * kv0
-    tail, tailv = kern[1:], kernv[1:]
     for i in range(start, n):
         a = ush[i] - c[i]
         if a <= gap:
@@ -725,8 +894,9 @@ def _contact_loop(ush, vsh, kern, kernv, gap, kb, cb):
         Fi = (kb * (a - gap) + cb * (vsh[i] - cv[i])) / den
         if Fi > 0.0:
             F[i] = Fi
-            c[i + 1:i + L] += Fi * tail
-            cv[i + 1:i + L] += Fi * tailv
+            for j in range(1, L):
+                c[i + j] += Fi * kern[j]
+                cv[i + j] += Fi * kernv[j]
     return F
 
 
