@@ -52,6 +52,18 @@ from .task import execute_job
 
 log = logging.getLogger("trackvib.engine")
 
+#: Dask's defaults changed for the embedded cluster, whose scheduler and nannies share the API
+#: process (and its GIL) and whose workers share its cores: the statistical profiler samples
+#: every worker thread each 10 ms, the event-loop tick runs each 20 ms in every server and the
+#: system monitor each 0.5 s; measured, they took most of an idle worker's CPU and a
+#: third of the API process's between jobs. Only the defaults move: a value set in Dask's
+#: configuration (YAML, ``DASK_*`` variables) to something else is kept. The dashboard's
+#: profile page stays empty unless ``distributed.worker.profile.enabled`` is set.
+EMBEDDED_DASK_DEFAULTS = {"distributed": {
+    "worker": {"profile": {"enabled": False}, "memory": {"monitor-interval": "250ms"}},
+    "admin": {"tick": {"interval": "250ms"}, "system-monitor": {"interval": "2s"}},
+}}
+
 
 class Notifier:
     """Wakes the API's requests waiting on a job (long-poll) when the engine sees it end.
@@ -141,12 +153,21 @@ class Engine:
         from distributed import Client, LocalCluster
         s = self.settings
         if s.embedded:
+            import dask
+            dask.config.update_defaults(EMBEDDED_DASK_DEFAULTS)  # before the scheduler and nannies read it
             self.cluster = LocalCluster(n_workers=s.workers, threads_per_worker=1, processes=True,
                                         host="127.0.0.1", dashboard_address="127.0.0.1:0",
                                         silence_logs=logging.WARNING, env=s.worker_env())
             self.client = Client(self.cluster, set_as_default=False)
         else:
             self.client = Client(s.dask_scheduler_address, set_as_default=False, timeout=30)
+        # the workers import the analyses now, and a worker that joins later (restarted after
+        # a cancel, added) while it registers: no job waits for the imports (backend/jobs/warm.py)
+        from .warm import WarmPlugin
+        try:
+            self.client.register_plugin(WarmPlugin(s.analysis_modules))
+        except Exception:  # a worker that cannot import them: its jobs fail and say why, as before
+            log.exception("workers could not import the analyses in advance")
         self._lease_step()
         self._refresh()
         self._lease_thread = threading.Thread(target=self._lease_loop, daemon=True, name="trackvib-lease")
@@ -383,8 +404,12 @@ class Engine:
             if fut.status == "error":
                 exc = fut.exception()
                 name = type(exc).__name__
-                reason = {"KilledWorker": "the worker running the job died"}.get(name, f"engine error {name}: {exc}")
-                self.store.requeue_or_fail(job_id, fut.key, reason, s.max_attempts)
+                if name == "WrongDatabase":  # a worker set up for another database: no retry helps
+                    log.error("job %s: %s", job_id, exc)
+                    self.store.requeue_or_fail(job_id, fut.key, str(exc), s.max_attempts, final=True)
+                else:
+                    reason = {"KilledWorker": "the worker running the job died"}.get(name, f"engine error {name}: {exc}")
+                    self.store.requeue_or_fail(job_id, fut.key, reason, s.max_attempts)
             elif fut.status == "cancelled":
                 self.store.requeue_or_fail(job_id, fut.key, "the engine dropped the task", s.max_attempts)
             else:  # finished: the task wrote its outcome; anything else means it skipped

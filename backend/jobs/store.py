@@ -161,12 +161,14 @@ class Store:
                 s.execute(text("BEGIN IMMEDIATE"))
             elif self.engine.dialect.name == "postgresql":
                 s.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": _ADMISSION_LOCK})
-            n_all = int(s.scalar(select(func.count()).select_from(Job).where(Job.state == "queued")))
+            # both counts in one statement (the write lock is held meanwhile)
+            n_all, n_user = s.execute(select(func.count(), func.coalesce(func.sum(case((Job.user_id == user_id, 1),
+                                                                                     else_=0)), 0))
+                                      .select_from(Job).where(Job.state == "queued")).one()
+            n_all, n_user = int(n_all), int(n_user)
             if n_all >= queue_limit:
                 s.rollback()
                 raise QueueFull("queue", queue_limit)
-            n_user = int(s.scalar(select(func.count()).select_from(Job).where(Job.state == "queued",
-                                                                               Job.user_id == user_id)))
             if n_user >= user_limit:
                 s.rollback()
                 raise QueueFull("user", user_limit)
@@ -230,6 +232,12 @@ class Store:
         ones, so a row another writer moved on meanwhile (cancelled, dispatched by an engine
         that lost its lease) is left alone, as :meth:`mark_dispatched` does."""
         ready = (Job.state == "queued", Job.engine_key.is_(None), Job.cancel_requested.is_(False))
+        with self.Session() as s:
+            # a plain read first: the engine asks on every wake and period, mostly of an empty
+            # queue, and an UPDATE takes the write lock even when it matches nothing (SQLite:
+            # a worker's claim or outcome then waits in the busy handler's back-off)
+            if s.execute(select(Job.id).where(*ready).limit(1)).first() is None:
+                return []
         oldest = select(Job.id).where(*ready).order_by(Job.created_at, Job.id).limit(n).scalar_subquery()
         key = "job-" + Job.id + "-" + cast(Job.dispatches + 1, String)
         with self.Session.begin() as s:
@@ -256,8 +264,12 @@ class Store:
             j.message = "dispatched to the engine"
             return j.engine_key
 
-    def requeue_or_fail(self, job_id: str, key: Optional[str], reason: str, max_attempts: int) -> Optional[str]:
-        """The engine lost the job: re-queue it, or fail it after ``max_attempts`` starts."""
+    def requeue_or_fail(self, job_id: str, key: Optional[str], reason: str, max_attempts: int,
+                        final: bool = False) -> Optional[str]:
+        """The engine lost the job: re-queue it, or fail it after ``max_attempts`` starts
+        (``final``: fail it now, ``reason`` being its error: a retry cannot help)."""
+        if key is not None and not self._held(job_id, key):
+            return None  # over, or superseded: the usual case after a task that recorded its outcome
         with self.Session.begin() as s:
             _write_lock(s)
             j = s.get(Job, job_id, with_for_update=True)
@@ -266,6 +278,9 @@ class Store:
             now = utcnow()
             if j.cancel_requested:
                 j.state, j.finished_at, j.message = "cancelled", now, f"cancelled ({reason})"
+            elif final:
+                j.state, j.finished_at = "failed", now
+                j.error = j.message = reason
             elif j.attempts >= max_attempts:
                 j.state, j.finished_at = "failed", now
                 j.error = f"{reason}; gave up after {j.attempts} attempt(s)"
@@ -274,6 +289,14 @@ class Store:
                 j.state, j.message = "queued", f"re-queued: {reason} (attempt {j.attempts} of {max_attempts} used)"
             j.engine_key = None
             return j.state
+
+    def _held(self, job_id: str, key: str) -> bool:
+        """Whether the job is not over and still under engine key ``key`` (a plain read of two
+        columns, no write lock: once over or re-keyed, a job never returns to that key, so a
+        False here is final; a True is checked again under the lock)."""
+        with self.Session() as s:
+            row = s.execute(select(Job.state, Job.engine_key).where(Job.id == job_id)).first()
+        return row is not None and row[0] not in TERMINAL and row[1] == key
 
     def force_finish(self, job_id: str, state: str, message: str) -> None:
         with self.Session.begin() as s:

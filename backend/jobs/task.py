@@ -31,6 +31,13 @@ class Superseded(StopRun):
     """Raised when the database no longer assigns this task to the job."""
 
 
+class WrongDatabase(RuntimeError):
+    """The worker's database is not the API's (its ``TRACKVIB_DB_URL`` differs): the job is
+    not in it, or it has no job table. Not transient: the engine fails the job at once with
+    this message instead of re-queuing it (it never reached a claim, so no attempt counted
+    and the job went round the queue forever)."""
+
+
 def _worker_address() -> str:
     try:
         from distributed import get_worker
@@ -194,11 +201,18 @@ def execute_job(job_id: str, key: str, cfg: dict, max_attempts: int = 3) -> str:
     from solvers import run as srun
     srun.load_plugins(cfg.get("modules", []))  # before the scenario is read: a plug-in adds its kind
     store = worker_store(cfg["data_dir"])
-    job = store.claim(job_id, key, _worker_address(), os.getpid(), max_attempts)
+    where = _worker_address()
+    try:
+        job = store.claim(job_id, key, where, os.getpid(), max_attempts)
+    except Exception:
+        if not _has_job_table(store):  # an empty or foreign database, not a passing error
+            raise WrongDatabase(f"worker {where}: its database ({_masked(store.url)}) has no job table, so it is "
+                                "not the API's database: give the worker the API's TRACKVIB_DB_URL") from None
+        raise
     if job is None:
         if store.get(job_id, light=True) is None:  # not superseded: this is another database
-            raise RuntimeError(f"job {job_id} is not in this worker's database "
-                               f"({_masked(store.url)}): give the worker the API's TRACKVIB_DB_URL")
+            raise WrongDatabase(f"job {job_id} is not in this worker's database ({_masked(store.url)}; worker "
+                                f"{where}), so it is not the API's database: give the worker the API's TRACKVIB_DB_URL")
         return "skipped"
     mon = _Monitor(store, job_id, key, float(cfg.get("heartbeat_interval", 1.0)))
     data_dir = Path(cfg["data_dir"])
@@ -253,6 +267,15 @@ def _execute(store: Store, job, job_id: str, key: str, cfg: dict, mon: _Monitor,
     result.save(res_dir)
     ok = store.finish(job_id, key, "succeeded", "done", metrics=dict(result.metrics), result_dir=rel)
     return "succeeded" if ok else "skipped"
+
+
+def _has_job_table(store: Store) -> bool:
+    """Whether the store's database has the job table (True when that cannot be told)."""
+    from sqlalchemy import inspect
+    try:
+        return inspect(store.engine).has_table("jobs")
+    except Exception:  # the database is unreachable: a passing error, re-queued as before
+        return True
 
 
 def _masked(url: str) -> str:
