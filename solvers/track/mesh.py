@@ -22,6 +22,7 @@ k, so lower dips are more accurate). ``elements_per_span`` picks the fewest elem
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -69,7 +70,22 @@ def elements_per_span(rail, spacing, f_max, beam="timoshenko", tol=PP_TOLERANCE)
     """Fewest rail elements per sleeper span (≥ 4) whose dispersion error at f_max [Hz] is within tol.
 
     Returns (n_e, error). ValueError when even MAX_ELEMENTS_PER_SPAN cannot reach tol.
+    Remembered per (rail, spacing, f_max, beam, tol): the search solves up to 61 eigenproblems,
+    and every submission of a receptance is costed with it (a rail is frozen, so equal
+    arguments give the same answer).
     """
+    try:
+        return _elements_per_span(rail, float(spacing), float(f_max), beam, float(tol))
+    except TypeError:  # an argument that cannot be a cache key (not hashable)
+        return _search_elements(rail, spacing, f_max, beam, tol)
+
+
+@functools.lru_cache(maxsize=256)
+def _elements_per_span(rail, spacing, f_max, beam, tol):
+    return _search_elements(rail, spacing, f_max, beam, tol)
+
+
+def _search_elements(rail, spacing, f_max, beam, tol):
     for n_e in range(4, MAX_ELEMENTS_PER_SPAN + 1):
         err = dispersion_error(rail, spacing, n_e, f_max, beam)
         if abs(err) <= tol:
