@@ -11,11 +11,13 @@ from ..jobs.models import User
 from ..jobs.store import Store
 
 
-def get_settings(request: Request) -> Settings:
+# ``async``: a plain ``def`` dependency runs in the thread pool, a hand-over each way on every
+# request for what is an attribute read
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_store(request: Request) -> Store:
+async def get_store(request: Request) -> Store:
     return request.app.state.store
 
 
@@ -27,7 +29,7 @@ API_KEY_HEADER = APIKeyHeader(name="X-API-Key", auto_error=False, scheme_name="A
 BEARER = HTTPBearer(auto_error=False, scheme_name="Bearer", description="The same API key as `Authorization: Bearer KEY`")
 
 
-def current_user(request: Request, store: Store = Depends(get_store),
+async def current_user(request: Request, store: Store = Depends(get_store),
                  _key: Optional[str] = Security(API_KEY_HEADER),
                  _bearer: Optional[HTTPAuthorizationCredentials] = Security(BEARER)) -> User:
     """The user of the request: ``X-API-Key`` or ``Authorization: Bearer <key>``.
@@ -41,7 +43,8 @@ def current_user(request: Request, store: Store = Depends(get_store),
         key = auth[7:].strip()
     settings: Settings = request.app.state.settings
     if key:
-        u = store.user_by_key(key)
+        import asyncio
+        u = await asyncio.to_thread(store.user_by_key, key)  # the database: off the event loop
         if u is None:
             raise HTTPException(401, "api key: unknown key", headers={"WWW-Authenticate": "Bearer"})
         return u

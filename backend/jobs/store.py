@@ -232,11 +232,11 @@ class Store:
         ones, so a row another writer moved on meanwhile (cancelled, dispatched by an engine
         that lost its lease) is left alone, as :meth:`mark_dispatched` does."""
         ready = (Job.state == "queued", Job.engine_key.is_(None), Job.cancel_requested.is_(False))
-        with self.Session() as s:
+        with self.engine.connect() as c:
             # a plain read first: the engine asks on every wake and period, mostly of an empty
             # queue, and an UPDATE takes the write lock even when it matches nothing (SQLite:
             # a worker's claim or outcome then waits in the busy handler's back-off)
-            if s.execute(select(Job.id).where(*ready).limit(1)).first() is None:
+            if c.execute(select(Job.id).where(*ready).limit(1)).first() is None:
                 return []
         oldest = select(Job.id).where(*ready).order_by(Job.created_at, Job.id).limit(n).scalar_subquery()
         key = "job-" + Job.id + "-" + cast(Job.dispatches + 1, String)
@@ -247,10 +247,16 @@ class Store:
                              .execution_options(synchronize_session=False)).all()
         return [(r[0], r[1]) for r in sorted(rows, key=lambda r: (r[2], r[0]))]
 
-    def in_flight(self) -> list[Job]:
-        with self.Session() as s:
-            return list(s.scalars(select(Job).options(_LIGHT).where(Job.engine_key.is_not(None),
-                                                    Job.state.in_(["queued", "running"]))))
+    #: What the engine's periodic looks read of a job (rows with these attributes, not ORM
+    #: objects: the engine asks several times a second, and loading Job objects was most of it).
+    _ENGINE_COLUMNS = (Job.id, Job.engine_key, Job.state, Job.cancel_requested, Job.cancel_requested_at, Job.worker)
+
+    def in_flight(self) -> list:
+        """Jobs the engine holds (queued or running with an engine key): rows with ``id``,
+        ``engine_key``, ``state``, ``cancel_requested``, ``cancel_requested_at``, ``worker``."""
+        with self.engine.connect() as c:
+            return list(c.execute(select(*self._ENGINE_COLUMNS).where(Job.engine_key.is_not(None),
+                                                                      Job.state.in_(["queued", "running"]))))
 
     def mark_dispatched(self, job_id: str) -> Optional[str]:
         """Give the job a new deterministic engine key ``job-<id>-<n>``; None if it moved on."""
@@ -294,8 +300,8 @@ class Store:
         """Whether the job is not over and still under engine key ``key`` (a plain read of two
         columns, no write lock: once over or re-keyed, a job never returns to that key, so a
         False here is final; a True is checked again under the lock)."""
-        with self.Session() as s:
-            row = s.execute(select(Job.state, Job.engine_key).where(Job.id == job_id)).first()
+        with self.engine.connect() as c:
+            row = c.execute(select(Job.state, Job.engine_key).where(Job.id == job_id)).first()
         return row is not None and row[0] not in TERMINAL and row[1] == key
 
     def force_finish(self, job_id: str, state: str, message: str) -> None:
@@ -364,11 +370,12 @@ class Store:
         with self.Session.begin() as s:
             s.execute(delete(EngineLease).where(EngineLease.name == "engine", EngineLease.owner == owner))
 
-    def stale(self, timeout: float) -> list[Job]:
+    def stale(self, timeout: float) -> list:
+        """Running jobs whose heartbeat is older than ``timeout`` [s] (rows as :meth:`in_flight`)."""
         lim = utcnow() - timedelta(seconds=timeout)
-        with self.Session() as s:
-            return list(s.scalars(select(Job).options(_LIGHT).where(Job.state == "running", Job.engine_key.is_not(None),
-                                                    Job.heartbeat_at < lim)))
+        with self.engine.connect() as c:
+            return list(c.execute(select(*self._ENGINE_COLUMNS).where(Job.state == "running", Job.engine_key.is_not(None),
+                                                                      Job.heartbeat_at < lim)))
 
     # ----------------------------------------------------- worker side (task)
     def claim(self, job_id: str, key: str, worker: str, pid: int, max_attempts: int) -> Optional[Job]:
