@@ -12,11 +12,12 @@ service's own cost (HTTP, database, Dask, result files), not a solver's.
    median and p95 [ms], and the median per phase from the job's time stamps.
    ``--against CHECKOUT``: this checkout and another one (e.g. main) up at once, the jobs
    alternated between them, so the machine's load hits both alike; also the service's CPU per
-   job. On the shared 2-core machine (load 12-23) that gave main 435 / 101 ms median and this
-   change 371 / 100 ms, p95 820 / 347 against 701 / 270 ms: the waiting removed is ~11 ms
-   of a job's path (dispatch, first cancel check); the service spends ~85 ms of CPU per job
-   (much of it on the 48 kB scenario), so the 30 ms goal is not reachable at that load. The
-   step-by-step table is in docs/architecture.md ("where the time goes").
+   job and the median per phase of each. On the shared 2-core machine (load 5-13), after the
+   second round of issue 16: main 89-105 ms median, branch 89-122 ms (no difference beyond the
+   run-to-run spread), p95 150-274 against 207-247 ms; the service's CPU per job 92-107 ms
+   against 71-73 ms (Dask's idle loops in the embedded cluster were most of it). The 30 ms goal
+   is not shown at that load: ~12 process and thread hand-overs each wait for a core. The
+   tables are in docs/architecture.md ("where the time goes").
 2. throughput: 20 concurrent clients submit 200 trivial jobs in all and wait for each; all
    must succeed; jobs per second and the peak RSS of the API process and of the whole
    service (API + scheduler + workers) [MiB].
@@ -122,7 +123,9 @@ def _utc(s: str) -> float:
     return datetime.fromisoformat(s.replace("Z", "+00:00")).replace(tzinfo=timezone.utc).timestamp()
 
 
-def run_job(http: httpx.Client, body: dict, phases: bool = False) -> float:
+def run_job(http: httpx.Client, body: dict, phases=False) -> float:
+    """Submit, long-poll until done, GET the result; the wall time [s]. ``phases``: True, or a
+    list, to append the job's phases (from its time stamps) to (True: ``PHASES``)."""
     t0 = time.perf_counter()
     w0 = time.time()
     r = http.post("/api/v1/jobs", json=body)
@@ -139,9 +142,9 @@ def run_job(http: httpx.Client, body: dict, phases: bool = False) -> float:
     if j["state"] != "succeeded":
         raise RuntimeError(f"job {jid} {j['state']}: {j['message']}")
     http.get(f"/api/v1/jobs/{jid}/result").raise_for_status()
-    if phases:  # server clocks (same host): submitted -> started -> finished -> client saw it -> result
+    if phases is not False:  # server clocks (same host): submitted -> started -> finished -> client saw it -> result
         c, st, fi = _utc(j["created_at"]), _utc(j["started_at"]), _utc(j["finished_at"])
-        PHASES.append({"submit (HTTP + admit)": c - w0, "queued -> started (engine + Dask + claim)": st - c,
+        (PHASES if phases is True else phases).append({"submit (HTTP + admit)": c - w0, "queued -> started (engine + Dask + claim)": st - c,
                        "started -> finished (task + result files)": fi - st,
                        "finished -> long-poll answered": w_done - fi, "GET result": time.time() - w_done})
     return time.perf_counter() - t0
@@ -172,6 +175,7 @@ def bench_latency_against(n: int, other: Path) -> dict:
     both alike."""
     svcs = {"this": Service(workers=2), "other": Service(workers=2, root=other)}
     lat: dict[str, list[float]] = {k: [] for k in svcs}
+    ph: dict[str, list[dict]] = {k: [] for k in svcs}
     try:
         https = {k: httpx.Client(base_url=v.url, timeout=60) for k, v in svcs.items()}
         body = {"scenario": scenario(steps=0, n=10)}
@@ -182,7 +186,7 @@ def bench_latency_against(n: int, other: Path) -> dict:
         cpu0 = {k: v.cpu() for k, v in svcs.items()}
         for i in range(n):
             for k in (("this", "other") if i % 2 else ("other", "this")):
-                lat[k].append(run_job(https[k], body))
+                lat[k].append(run_job(https[k], body, phases=ph[k]))
         cpu = {k: (v.cpu() - cpu0[k]) / n for k, v in svcs.items()}
     finally:
         for v in svcs.values():
@@ -191,7 +195,8 @@ def bench_latency_against(n: int, other: Path) -> dict:
     for k, v in lat.items():
         v.sort()
         out[k] = {"median_ms": 1e3 * statistics.median(v), "p95_ms": 1e3 * v[min(len(v) - 1, int(round(0.95 * (len(v) - 1))))],
-                  "cpu_ms": 1e3 * cpu[k]}
+                  "cpu_ms": 1e3 * cpu[k],
+                  "phases_median_ms": {p: 1e3 * statistics.median(x[p] for x in ph[k]) for p in ph[k][0]}}
     return out
 
 
@@ -288,6 +293,8 @@ def main(argv=None) -> int:
             print(f"latency (trivial job, embedded, {r['n']} alternated) {name}: median {r[k]['median_ms']:.0f} ms, "
                   f"p95 {r[k]['p95_ms']:.0f} ms; service CPU {r[k]['cpu_ms']:.0f} ms per job (all its processes, "
                   "idle ones included)", flush=True)
+            print("  median per phase: " + "; ".join(f"{p} {v:.1f} ms" for p, v in r[k]["phases_median_ms"].items()),
+                  flush=True)
         print(f"  load average {r['load']:.1f} on {os.cpu_count()} CPUs", flush=True)
         return 0
     lat = bench_latency(n_lat)
