@@ -163,9 +163,10 @@ class Engine:
             self.client = Client(s.dask_scheduler_address, set_as_default=False, timeout=30)
         # the workers import the analyses now, and a worker that joins later (restarted after
         # a cancel, added) while it registers: no job waits for the imports (backend/jobs/warm.py)
-        from .warm import WarmPlugin
+        from .warm import WarmPlugin, wait_warm
         try:
             self.client.register_plugin(WarmPlugin(s.analysis_modules))
+            self.client.run(wait_warm)
         except Exception:  # a worker that cannot import them: its jobs fail and say why, as before
             log.exception("workers could not import the analyses in advance")
         self._lease_step()

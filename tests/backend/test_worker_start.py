@@ -31,8 +31,8 @@ def _app(tmp_path, **kw):
 def test_workers_import_the_analyses_before_they_take_a_job_also_after_a_restart(tmp_path):
     """Was: a worker imported the solvers at its first job, so the first job of a fresh cluster and
     the first one on a worker restarted after a cancel waited for the imports (a long poll of a
-    0.5 s job took 11.8 s on a loaded machine). Now a worker plug-in imports them on every worker,
-    and on a restarted one while it registers, before the restart is reported done."""
+    0.5 s job took 11.8 s on a loaded machine). Now a worker plug-in imports them on every worker
+    (the engine waits for that at its start), and a restarted one starts them when it registers."""
     app, s = _app(tmp_path)
     with TestClient(app, base_url="http://127.0.0.1") as c:
         engine = app.state.engine
@@ -41,8 +41,13 @@ def test_workers_import_the_analyses_before_they_take_a_job_also_after_a_restart
         (addr,) = seen
         assert engine.client.restart_workers([addr], timeout=120)[addr] == "OK"
         engine.client.wait_for_workers(1, timeout=60)
-        seen = engine.client.run(_imported)
-        assert all(v == list(NEEDED) for v in seen.values()), seen  # the restarted process too
+        end = time.monotonic() + 90  # the restarted process imports too, without a job (in a thread)
+        while True:
+            seen = engine.client.run(_imported)
+            if all(v == list(NEEDED) for v in seen.values()) or time.monotonic() > end:
+                break
+            time.sleep(0.5)
+        assert all(v == list(NEEDED) for v in seen.values()), seen
         t0 = time.monotonic()
         j = c.post("/api/v1/jobs", json={"scenario": base_scenario(steps=10, dt=0.05)}).json()
         r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 60}).json()
