@@ -13,9 +13,9 @@ service's own cost (HTTP, database, Dask, result files), not a solver's.
    ``--against CHECKOUT``: this checkout and another one (e.g. main) up at once, the jobs
    alternated between them, so the machine's load hits both alike; also the service's CPU per
    job and the median per phase of each. On the shared 2-core machine (load 5-13), after the
-   second round of issue 16: main 89-105 ms median, branch 89-122 ms (no difference beyond the
-   run-to-run spread), p95 150-274 against 207-247 ms; the service's CPU per job 92-107 ms
-   against 71-73 ms (Dask's idle loops in the embedded cluster were most of it). The 30 ms goal
+   second round of issue 16: main 89-107 ms median, branch 89-122 ms (no difference beyond the
+   run-to-run spread), p95 150-274 against 204-247 ms; the service's CPU per job 92-111 ms
+   against 71-82 ms (Dask's idle loops in the embedded cluster were most of it). The 30 ms goal
    is not shown at that load: ~12 process and thread hand-overs each wait for a core. The
    tables are in docs/architecture.md ("where the time goes").
 2. throughput: 20 concurrent clients submit 200 trivial jobs in all and wait for each; all
