@@ -161,12 +161,14 @@ class Store:
                 s.execute(text("BEGIN IMMEDIATE"))
             elif self.engine.dialect.name == "postgresql":
                 s.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": _ADMISSION_LOCK})
-            n_all = int(s.scalar(select(func.count()).select_from(Job).where(Job.state == "queued")))
+            # both counts in one statement (the write lock is held meanwhile)
+            n_all, n_user = s.execute(select(func.count(), func.coalesce(func.sum(case((Job.user_id == user_id, 1),
+                                                                                     else_=0)), 0))
+                                      .select_from(Job).where(Job.state == "queued")).one()
+            n_all, n_user = int(n_all), int(n_user)
             if n_all >= queue_limit:
                 s.rollback()
                 raise QueueFull("queue", queue_limit)
-            n_user = int(s.scalar(select(func.count()).select_from(Job).where(Job.state == "queued",
-                                                                               Job.user_id == user_id)))
             if n_user >= user_limit:
                 s.rollback()
                 raise QueueFull("user", user_limit)
@@ -230,6 +232,12 @@ class Store:
         ones, so a row another writer moved on meanwhile (cancelled, dispatched by an engine
         that lost its lease) is left alone, as :meth:`mark_dispatched` does."""
         ready = (Job.state == "queued", Job.engine_key.is_(None), Job.cancel_requested.is_(False))
+        with self.engine.connect() as c:
+            # a plain read first: the engine asks on every wake and period, mostly of an empty
+            # queue, and an UPDATE takes the write lock even when it matches nothing (SQLite:
+            # a worker's claim or outcome then waits in the busy handler's back-off)
+            if c.execute(select(Job.id).where(*ready).limit(1)).first() is None:
+                return []
         oldest = select(Job.id).where(*ready).order_by(Job.created_at, Job.id).limit(n).scalar_subquery()
         key = "job-" + Job.id + "-" + cast(Job.dispatches + 1, String)
         with self.Session.begin() as s:
@@ -239,10 +247,16 @@ class Store:
                              .execution_options(synchronize_session=False)).all()
         return [(r[0], r[1]) for r in sorted(rows, key=lambda r: (r[2], r[0]))]
 
-    def in_flight(self) -> list[Job]:
-        with self.Session() as s:
-            return list(s.scalars(select(Job).options(_LIGHT).where(Job.engine_key.is_not(None),
-                                                    Job.state.in_(["queued", "running"]))))
+    #: What the engine's periodic looks read of a job (rows with these attributes, not ORM
+    #: objects: the engine asks several times a second, and loading Job objects was most of it).
+    _ENGINE_COLUMNS = (Job.id, Job.engine_key, Job.state, Job.cancel_requested, Job.cancel_requested_at, Job.worker)
+
+    def in_flight(self) -> list:
+        """Jobs the engine holds (queued or running with an engine key): rows with ``id``,
+        ``engine_key``, ``state``, ``cancel_requested``, ``cancel_requested_at``, ``worker``."""
+        with self.engine.connect() as c:
+            return list(c.execute(select(*self._ENGINE_COLUMNS).where(Job.engine_key.is_not(None),
+                                                                      Job.state.in_(["queued", "running"]))))
 
     def mark_dispatched(self, job_id: str) -> Optional[str]:
         """Give the job a new deterministic engine key ``job-<id>-<n>``; None if it moved on."""
@@ -256,8 +270,12 @@ class Store:
             j.message = "dispatched to the engine"
             return j.engine_key
 
-    def requeue_or_fail(self, job_id: str, key: Optional[str], reason: str, max_attempts: int) -> Optional[str]:
-        """The engine lost the job: re-queue it, or fail it after ``max_attempts`` starts."""
+    def requeue_or_fail(self, job_id: str, key: Optional[str], reason: str, max_attempts: int,
+                        final: bool = False) -> Optional[str]:
+        """The engine lost the job: re-queue it, or fail it after ``max_attempts`` starts
+        (``final``: fail it now, ``reason`` being its error: a retry cannot help)."""
+        if key is not None and not self._held(job_id, key):
+            return None  # over, or superseded: the usual case after a task that recorded its outcome
         with self.Session.begin() as s:
             _write_lock(s)
             j = s.get(Job, job_id, with_for_update=True)
@@ -266,6 +284,9 @@ class Store:
             now = utcnow()
             if j.cancel_requested:
                 j.state, j.finished_at, j.message = "cancelled", now, f"cancelled ({reason})"
+            elif final:
+                j.state, j.finished_at = "failed", now
+                j.error = j.message = reason
             elif j.attempts >= max_attempts:
                 j.state, j.finished_at = "failed", now
                 j.error = f"{reason}; gave up after {j.attempts} attempt(s)"
@@ -274,6 +295,14 @@ class Store:
                 j.state, j.message = "queued", f"re-queued: {reason} (attempt {j.attempts} of {max_attempts} used)"
             j.engine_key = None
             return j.state
+
+    def _held(self, job_id: str, key: str) -> bool:
+        """Whether the job is not over and still under engine key ``key`` (a plain read of two
+        columns, no write lock: once over or re-keyed, a job never returns to that key, so a
+        False here is final; a True is checked again under the lock)."""
+        with self.engine.connect() as c:
+            row = c.execute(select(Job.state, Job.engine_key).where(Job.id == job_id)).first()
+        return row is not None and row[0] not in TERMINAL and row[1] == key
 
     def force_finish(self, job_id: str, state: str, message: str) -> None:
         with self.Session.begin() as s:
@@ -341,11 +370,12 @@ class Store:
         with self.Session.begin() as s:
             s.execute(delete(EngineLease).where(EngineLease.name == "engine", EngineLease.owner == owner))
 
-    def stale(self, timeout: float) -> list[Job]:
+    def stale(self, timeout: float) -> list:
+        """Running jobs whose heartbeat is older than ``timeout`` [s] (rows as :meth:`in_flight`)."""
         lim = utcnow() - timedelta(seconds=timeout)
-        with self.Session() as s:
-            return list(s.scalars(select(Job).options(_LIGHT).where(Job.state == "running", Job.engine_key.is_not(None),
-                                                    Job.heartbeat_at < lim)))
+        with self.engine.connect() as c:
+            return list(c.execute(select(*self._ENGINE_COLUMNS).where(Job.state == "running", Job.engine_key.is_not(None),
+                                                                      Job.heartbeat_at < lim)))
 
     # ----------------------------------------------------- worker side (task)
     def claim(self, job_id: str, key: str, worker: str, pid: int, max_attempts: int) -> Optional[Job]:
