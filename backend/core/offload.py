@@ -83,8 +83,8 @@ class Offload:
         for proc in list(getattr(broken, "_processes", {}).values()):
             try:
                 proc.kill()
-            except Exception:
-                pass
+            except Exception:  # already exited (ProcessLookupError) or never started: nothing to kill
+                log.debug("killing request process %s", getattr(proc, "pid", "?"), exc_info=True)
         broken.shutdown(wait=False, cancel_futures=True)
 
     async def run(self, what: str, fn: Callable, *args: Any) -> Any:
@@ -116,6 +116,6 @@ class Offload:
             for proc in list(getattr(pool, "_processes", {}).values()):
                 try:
                     proc.kill()
-                except Exception:
-                    pass
+                except Exception:  # already exited (ProcessLookupError) or never started: nothing to kill
+                    log.debug("killing request process %s", getattr(proc, "pid", "?"), exc_info=True)
             pool.shutdown(wait=False, cancel_futures=True)

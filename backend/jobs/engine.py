@@ -195,14 +195,14 @@ class Engine:
         try:
             if self.futures and self.client is not None:
                 self.client.cancel(list(self.futures.values()), force=True)
-        except Exception:
-            pass
+        except Exception:  # shutting down: a cluster already gone has nothing left to cancel
+            log.debug("cancelling the futures at shutdown", exc_info=True)
         for obj in (self.client, self.cluster):
             try:
                 if obj is not None:
                     obj.close(timeout=10)
-            except Exception:
-                pass
+            except Exception:  # shutting down: a client or cluster that fails to close is abandoned with the process
+                log.debug("closing %r at shutdown", obj, exc_info=True)
 
     def wake(self, cancel: bool = False) -> None:
         """Run the loop now (a submit, a task's end); ``cancel``: a cancel was requested."""
@@ -294,7 +294,8 @@ class Engine:
             for w in [w for w, t in self.suspects.items()
                       if w not in self.worker_addresses or time.monotonic() - t > expire]:
                 del self.suspects[w]  # restarted (new address), removed, or given another chance
-        except Exception:
+        except Exception:  # the scheduler did not answer: report no workers (health says so) and retry at the next turn
+            log.debug("worker refresh failed", exc_info=True)
             self.workers = 0
 
     def _reconnect(self) -> None:
@@ -310,8 +311,8 @@ class Engine:
             raise RuntimeError("the embedded LocalCluster's client closed")
         try:
             self.client.close(timeout=2)
-        except Exception:
-            pass
+        except Exception:  # the old client's connection is already broken: that is why we reconnect
+            log.debug("closing the old client", exc_info=True)
         self.client = Client(self.settings.dask_scheduler_address, set_as_default=False, timeout=5)
         log.warning("reconnected to the Dask scheduler at %s", self.settings.dask_scheduler_address)
 
@@ -358,8 +359,8 @@ class Engine:
         for fut in self.futures.values():
             try:
                 fut.release()
-            except Exception:
-                pass
+            except Exception:  # a future of a client that has gone: nothing to release
+                log.debug("releasing a future", exc_info=True)
         self.futures.clear()
         self.events_set.clear()
 

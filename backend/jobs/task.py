@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import json
+import logging
 import os
 import threading
 import time
@@ -21,6 +22,8 @@ from typing import Any, Optional
 from solvers.cooperative import StopRun
 
 from .store import Store
+
+log = logging.getLogger("trackvib.task")
 
 
 class Cancelled(StopRun):
@@ -51,7 +54,7 @@ def _event(name: str):
         from distributed import Event, get_worker
         get_worker()
         return Event(name)
-    except Exception:
+    except Exception:  # not in a Dask worker (ValueError) or no scheduler to hold the event: no cancel channel, the job still runs
         return None
 
 
@@ -91,8 +94,8 @@ class _Monitor:
             self._event_checked = time.monotonic()
             try:
                 self.cancelled = bool(self._event.is_set())
-            except Exception:
-                pass
+            except Exception:  # the scheduler is unreachable for a moment: a cancel is seen at the next check
+                log.debug("cancel check of job %s failed", self.job_id, exc_info=True)
         if self.cancelled:
             raise Cancelled(self.job_id)
 
@@ -283,12 +286,12 @@ def _masked(url: str) -> str:
     from sqlalchemy.engine import make_url
     try:
         return make_url(url).render_as_string(hide_password=True)
-    except Exception:
+    except Exception:  # an unparsable URL: show its scheme only, never the rest (it may hold a password)
         return url.split("://", 1)[0] + "://..."
 
 
 def _jsonable(x):
     try:
         return float(x)
-    except Exception:
+    except (TypeError, ValueError, OverflowError):  # not a number: its text
         return str(x)
