@@ -865,16 +865,11 @@ def _contact_loop(ush, vsh, kern, kernv, gap, kb, cb):
     return _compiled_contact_kernel()(ush, vsh, kern, kernv, float(gap), float(kb), float(cb), start)
 
 
-_CONTACT_KERNEL = []
-
-
 def _compiled_contact_kernel():
-    """:func:`_contact_kernel` compiled by numba on first use (imported only then: a diagnosis
-    pays the compiler's start-up once, other users of this module never)."""
-    if not _CONTACT_KERNEL:
-        import numba
-        _CONTACT_KERNEL.append(numba.njit(cache=True, nogil=True, fastmath=False)(_contact_kernel))
-    return _CONTACT_KERNEL[0]
+    """:func:`_contact_kernel` compiled by numba on first use (:mod:`solvers.diagnosis._kernels`:
+    a diagnosis pays the compiler's start-up once, other users of this module never)."""
+    from solvers.diagnosis._kernels import compiled
+    return compiled(_contact_kernel)
 
 
 def _contact_kernel(ush, vsh, kern, kernv, gap, kb, cb, start):

@@ -5,7 +5,8 @@ from pathlib import Path
 
 ALLOWED = {"numpy", "scipy", "pydantic", "pydantic_core", "solvers", "typing_extensions"}
 # a compiled kernel library, behind one small module (DESIGN.md §2)
-KERNEL_MODULES = {"numba": {"solvers/track/_kernels.py", "solvers/vehicle_dynamics/_kernel.py"}}
+KERNEL_MODULES = {"numba": {"solvers/track/_kernels.py", "solvers/vehicle_dynamics/_kernel.py",
+                            "solvers/diagnosis/_kernels.py"}}
 ROOT = Path(__file__).resolve().parents[2] / "solvers"
 
 
