@@ -6,8 +6,10 @@
 PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
-# pytest-xdist workers; tests sharing a server or cluster stay on one worker (tests/conftest.py)
-JOBS ?= 2
+# pytest-xdist workers; tests sharing a server or cluster stay on one worker (tests/conftest.py).
+# Three on two cores: many service tests wait (restarts, grace periods, a browser), and a third
+# worker fills those waits (quiet 2-core machine: two workers kept 1.36 cores busy, three 1.9)
+JOBS ?= 3
 PYTEST := PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -n $(JOBS) --dist loadgroup
 
 .PHONY: run test test-fast install install-test clean

@@ -1,5 +1,5 @@
 """Suite-wide collection rules: how the tests share pytest-xdist workers (``make test`` runs
-``pytest -n 2 --dist loadgroup``).
+``pytest -n 3 --dist loadgroup``).
 
 Every test gets an ``xdist_group`` unless it names one itself (the verification cases group by
 their module): the tests of one file run on one worker (a module-scoped fixture, e.g. a passage
@@ -14,7 +14,7 @@ tests see the same load as in a serial run:
 
 A file whose tests share no module fixture and each run long (a whole diagnosis) sets
 ``XDIST_PER_TEST = True``: each of its tests is a group of its own, so the file's tests spread over
-both workers instead of queueing on one (tests sharing a cached run name a common
+the workers instead of queueing on one (tests sharing a cached run name a common
 ``xdist_group`` themselves).
 
 Order: xdist hands out whole groups in queue order, by default sorted by their number of tests,
