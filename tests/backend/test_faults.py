@@ -37,7 +37,9 @@ def wait_state(url, job_id, states, timeout, key=None):
 def test_restart_with_jobs_queued_and_running_finishes_them(server_factory, tmp_path):
     data = tmp_path / "data"
     srv = server_factory(TRACKVIB_DATA_DIR=data, TRACKVIB_WORKERS=1, TRACKVIB_CONCURRENCY=1).start()
-    ids = [post(srv.url, base_scenario(steps=20, dt=0.1, i=i)) for i in range(3)]  # 2 s each, one at a time
+    # the first job runs 6 s: the test must see it running, and a state read every ~1 s (wait=1)
+    # missed a 2 s run under load once the workers import the analyses before the first job
+    ids = [post(srv.url, base_scenario(steps=60 if i == 0 else 20, dt=0.1, i=i)) for i in range(3)]  # one at a time
     j = wait_state(srv.url, ids[0], ("running",), 20)
     assert j["state"] == "running"
     srv.stop(signal.SIGTERM)  # graceful: the running job becomes interrupted, the others stay queued
@@ -57,7 +59,7 @@ def test_restart_with_jobs_queued_and_running_finishes_them(server_factory, tmp_
 def test_service_killed_hard_requeues_on_restart(server_factory, tmp_path):
     data = tmp_path / "data"
     srv = server_factory(TRACKVIB_DATA_DIR=data, TRACKVIB_WORKERS=1).start()
-    jid = post(srv.url, base_scenario(steps=30, dt=0.1))
+    jid = post(srv.url, base_scenario(steps=60, dt=0.1))  # 6 s: long enough to be seen running under load
     assert wait_state(srv.url, jid, ("running",), 20)["state"] == "running"
     os.killpg(srv.proc.pid, signal.SIGKILL)  # API and its LocalCluster die without a word
     srv.proc.wait(10)
@@ -159,7 +161,7 @@ def test_scheduler_killed_mid_job_the_job_reruns_when_it_is_back(server_factory,
         time.sleep(1.5)
         w = spawn(worker, "w.log")
         srv = server_factory(TRACKVIB_DATA_DIR=tmp_path / "data", DASK_SCHEDULER_ADDRESS=addr).start()
-        jid = post(srv.url, base_scenario(steps=30, dt=0.1))
+        jid = post(srv.url, base_scenario(steps=60, dt=0.1))  # 6 s: long enough to be seen running under load
         assert wait_state(srv.url, jid, ("running",), 30)["state"] == "running"
         os.killpg(s.pid, signal.SIGKILL)
         s.wait(10)

@@ -97,7 +97,7 @@ def test_a_sigstopped_worker_is_avoided_and_restarted(server_factory, tmp_path):
         while _health(srv.url)["workers"] < 2 and time.monotonic() < end:
             time.sleep(0.3)
         store = Store(f"sqlite:///{(data / 'trackvib.db').resolve()}")
-        jid = post(srv.url, base_scenario(steps=30, dt=0.1))  # 3 s
+        jid = post(srv.url, base_scenario(steps=60, dt=0.1))  # 6 s: long enough to be seen running under load
         assert wait_state(srv.url, jid, ("running",), 30)["state"] == "running"
         first = store.get(jid)
         stopped = first.worker_pid
@@ -107,7 +107,7 @@ def test_a_sigstopped_worker_is_avoided_and_restarted(server_factory, tmp_path):
         took = time.monotonic() - t0
         assert j["state"] == "succeeded", j
         assert store.get(jid).worker != first.worker  # ran elsewhere
-        assert took < 40, took  # heartbeat timeout 4 s + a 3 s run + dispatch; was 170 s
+        assert took < 40, took  # heartbeat timeout 4 s + a 6 s run + dispatch; was 170 s
         j2 = wait_state(srv.url, post(srv.url, base_scenario(steps=2, dt=0.05)), DONE, 40)
         assert j2["state"] == "succeeded" and store.get(j2["id"]).worker != first.worker
     finally:
