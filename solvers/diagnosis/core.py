@@ -182,13 +182,23 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
     # 1-σ parameter uncertainty, only for claimed rows (2p extra misfit evaluations each):
     # the statistical one for every continuous parameter; the reported one without the
     # parameters whose truth-world error is dominated by model-form bias (BIAS_DOMINATED)
-    u = parameter_uncertainty(fit, cal, base) if row["claimed"] else {}
+    # an uncertainty that cannot be computed leaves the claim standing, with the reason (it used
+    # to fail the whole candidate: a claimed speed error lost on a length mismatch, h-speed_error-3)
+    u, no_u = {}, ""
+    if row["claimed"]:
+        try:
+            u = parameter_uncertainty(fit, cal, base)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            log.warning("diagnosis candidate %s: no uncertainty: %s", cause, exc)
+            no_u = f"No uncertainty estimate: {exc}."
     row["uncertainty_statistical"] = u
     row["uncertainty"] = {k: s for k, s in u.items() if k not in BIAS_DOMINATED.get(cause, ())}
     if u:
         row["uncertainty_note"] = UNCERTAINTY_NOTE + (
             f" Not given for {', '.join(BIAS_DOMINATED[cause])}: in the truth world their error "
             "is many times this spread (model-form bias or another valley of the misfit; docs/diagnosis.md)." if cause in BIAS_DOMINATED else "")
+    if no_u:
+        row["uncertainty_note"] = no_u
     row["extension"] = _ext_to_json(fit.ext)
     row["extension_validation"] = _ext_to_json(t_ext)
     row["model_calibration"] = _ext_to_json(e_cal)

@@ -87,8 +87,14 @@ def parameter_uncertainty(fit: Fit, ctx: Ctx, base: Extension) -> dict:
         zp, zm = z0.copy(), z0.copy()
         zp[i] += h
         zm[i] -= h
-        cols.append((misfit_vectors(ctx, base.merged(make(zp)), kind)
-                     - misfit_vectors(ctx, base.merged(make(zm)), kind)) / (2 * h))
+        vp = misfit_vectors(ctx, base.merged(make(zp)), kind)
+        vm = misfit_vectors(ctx, base.merged(make(zm)), kind)
+        if not vp.shape == vm.shape == r0.shape:
+            # the envelope misfit with a fitted lag (no wheel detector) compares the samples the
+            # lag and the mask leave, so its length moves with the parameters: no Jacobian
+            raise ValueError(f"the {kind} misfit vector changes length with the parameters "
+                             f"({vm.size}, {r0.size}, {vp.size} samples): no Gauss-Newton covariance")
+        cols.append((vp - vm) / (2 * h))
     J = np.stack(cols, axis=1)
     cov = gauss_newton_covariance(J, r0, n_constraints=len(ctx.recs) if kind == "spectrum" else 0)
     # delta method: reported q(θ), G = ∂q/∂θ (no model runs)

@@ -323,3 +323,24 @@ def test_a_candidate_whose_fit_fails_is_reported_and_the_rest_goes_on(monkeypatc
     assert {p.name: p.unit for p in se.parameter_table} == {"speed_factor": "-", "true_speed_m_s": "m/s"}
     assert Result.model_validate_json(res.model_dump_json()).diagnosis == d
     assert set(res.info) >= set(DiagnosisReport.model_fields)
+
+
+@pytest.mark.slow  # a world-1 diagnosis (8 s quiet)
+def test_an_uncertainty_that_cannot_be_computed_leaves_the_claim_standing(monkeypatch):
+    """Held-out h-speed_error-3 (world 2, no wheel detector): the speed error was fitted right
+    (factor 0.8818 against 0.8828, gain 62 %) and claimed, then its uncertainty failed (the
+    envelope misfit with a fitted lag changes length with the speed) and the whole candidate
+    was reported as failed. The claim must stand, with the reason in its uncertainty note."""
+    from solvers.diagnosis import core
+
+    def no_jacobian(*a, **k):
+        raise ValueError("the envelope misfit vector changes length with the parameters")
+
+    monkeypatch.setattr(core, "parameter_uncertainty", no_jacobian)
+    hidden = tw.Hidden(speed_factor=0.93)
+    scn, passages = tw.make_passages(hidden, seed=5, speeds=(18.0, 24.0))
+    res = diagnose(scn, passages, options={"max_causes": 1, "causes": ["speed_error"]})
+    row = {r["cause"]: r for r in res.info["findings"]}["speed_error"]
+    assert not row.get("failed") and row["claimed"], row
+    assert row["uncertainty"] == {} and "changes length" in row["uncertainty_note"]
+    assert res.info["causes"] == ["speed_error"]
