@@ -5,7 +5,7 @@ from datetime import datetime, timezone
 from typing import Optional
 
 from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Index, Integer, String, Text
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 STATES = ("queued", "running", "succeeded", "failed", "cancelled", "interrupted")
 TERMINAL = ("succeeded", "failed", "cancelled")
@@ -36,7 +36,9 @@ class Job(Base):
     state: Mapped[str] = mapped_column(String(20), index=True, default="queued")
     progress: Mapped[float] = mapped_column(Float, default=0.0)
     message: Mapped[str] = mapped_column(Text, default="")
-    scenario_json: Mapped[str] = mapped_column(Text, default="{}")
+    #: The column that held the scenario before it moved to ``job_scenarios`` (kept, empty:
+    #: :meth:`Store.migrate` moves an older database's scenarios out of it at the start).
+    legacy_scenario_json: Mapped[str] = mapped_column("scenario_json", Text, default="", deferred=True)
     scenario_hash: Mapped[str] = mapped_column(String(64), index=True, default="")
     created_at: Mapped[datetime] = mapped_column(DateTime, default=utcnow, index=True)
     started_at: Mapped[Optional[datetime]] = mapped_column(DateTime, nullable=True)
@@ -53,7 +55,27 @@ class Job(Base):
     metrics: Mapped[dict] = mapped_column(JSON, default=dict)
     result_dir: Mapped[Optional[str]] = mapped_column(String(300), nullable=True)  # relative to data dir
 
+    #: The scenario, in a table of its own: SQLite rewrites a whole row on every ``UPDATE``,
+    #: and a job's row is updated on each state change (dispatch, claim, heartbeats, outcome)
+    #: while its scenario (up to the body limit; 48 kB for the Solares preset) never changes.
+    #: Loaded only where asked for (``Store.get(light=False)``, the claim); else reading it raises.
+    scenario_row: Mapped[Optional["JobScenario"]] = relationship(lazy="raise", uselist=False,
+                                                                 cascade="all, delete-orphan")
+
     __table_args__ = (Index("ix_jobs_user_hash", "user_id", "scenario_hash", "state"),)
+
+    @property
+    def scenario_json(self) -> str:
+        """The canonical scenario JSON the job was submitted with (``{}`` if none was stored)."""
+        r = self.scenario_row
+        return "{}" if r is None else r.text
+
+
+class JobScenario(Base):
+    """A job's canonical scenario JSON, written once at submission and never updated."""
+    __tablename__ = "job_scenarios"
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    text: Mapped[str] = mapped_column(Text)
 
 
 class Measurement(Base):

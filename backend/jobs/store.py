@@ -18,12 +18,13 @@ from typing import Iterable, Optional
 from sqlalchemy import String, case, cast, create_engine, delete, event, func, select, text, update
 from sqlalchemy.engine import Engine
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import Session, defer, sessionmaker
+from sqlalchemy.orm import Session, joinedload, sessionmaker
+from sqlalchemy.orm.attributes import set_committed_value
 
-from .models import TERMINAL, Base, EngineLease, Job, Measurement, User, utcnow
+from .models import TERMINAL, Base, EngineLease, Job, JobScenario, Measurement, User, utcnow
 
-#: Loading a job for listings and the engine loop skips its scenario (up to the body limit).
-_LIGHT = defer(Job.scenario_json)
+#: Loading a job with its scenario (up to the body limit; a job's row itself no longer holds it).
+_WITH_SCENARIO = joinedload(Job.scenario_row)
 #: Key of the PostgreSQL advisory lock that serialises queue admission.
 _ADMISSION_LOCK = 0x7472_6B76  # "trkv"
 
@@ -94,6 +95,32 @@ class Store:
         self.Session = sessionmaker(self.engine, expire_on_commit=False)
         if create:
             Base.metadata.create_all(self.engine)
+            self.migrate()
+
+    def migrate(self) -> int:
+        """Move the scenarios an older database kept in the job row (``jobs.scenario_json``)
+        to ``job_scenarios``, text unchanged, and empty that column; returns the number moved.
+
+        One transaction: copy, then empty only what was copied (a job whose scenario row
+        exists keeps that row; the column then only loses its duplicate). Idempotent, and
+        safe when two API processes start on one database (SQLite: under the write lock;
+        PostgreSQL: the loser of a race on the primary key rolls back and finds nothing left
+        to move). Jobs written by this version never fill the old column."""
+        legacy = Job.__table__.c.scenario_json
+        with self.engine.connect() as c:
+            if c.execute(select(Job.id).where(legacy != "").limit(1)).first() is None:
+                return 0
+        try:
+            with self.Session.begin() as s:
+                _write_lock(s)
+                have = select(JobScenario.job_id)
+                moved = s.execute(JobScenario.__table__.insert().from_select(
+                    ["job_id", "text"], select(Job.id, legacy).where(legacy != "", Job.id.not_in(have)))).rowcount
+                s.execute(update(Job).where(legacy != "", Job.id.in_(have)).values({legacy: ""})
+                          .execution_options(synchronize_session=False))
+                return int(moved or 0)
+        except IntegrityError:  # another process moved them meanwhile
+            return 0
 
     # ------------------------------------------------------------------ users
     def add_user(self, name: str) -> tuple[User, str]:
@@ -128,16 +155,14 @@ class Store:
     def submit(self, user_id: int, kind: str, scenario_json: str, scenario_hash: str,
                name: str = "") -> Job:
         with self.Session.begin() as s:
-            j = Job(id=new_id(), user_id=user_id, kind=kind, name=name, state="queued",
-                    scenario_json=scenario_json, scenario_hash=scenario_hash,
-                    message="queued", metrics={})
+            j = _new_job(user_id, kind, scenario_json, scenario_hash, name)
             s.add(j)
         return j
 
     def get(self, job_id: str, user_id: Optional[int] = None, light: bool = False) -> Optional[Job]:
         """The job (``light``: without its scenario, for answers that do not show it)."""
         with self.Session() as s:
-            j = s.get(Job, job_id, options=[_LIGHT] if light else None)
+            j = s.get(Job, job_id, options=None if light else [_WITH_SCENARIO])
             if j is None or (user_id is not None and j.user_id != user_id):
                 return None
             return j
@@ -172,8 +197,7 @@ class Store:
             if n_user >= user_limit:
                 s.rollback()
                 raise QueueFull("user", user_limit)
-            j = Job(id=new_id(), user_id=user_id, kind=kind, name=name, state="queued",
-                    scenario_json=scenario_json, scenario_hash=scenario_hash, message="queued", metrics={})
+            j = _new_job(user_id, kind, scenario_json, scenario_hash, name)
             s.add(j)
             s.commit()
         return j
@@ -187,18 +211,18 @@ class Store:
             q = q.where(Job.state == state)
         if kind:
             q = q.where(Job.kind == kind)
-        q = q.options(_LIGHT).order_by(Job.created_at.desc(), Job.id).limit(limit).offset(offset)
+        q = q.order_by(Job.created_at.desc(), Job.id).limit(limit).offset(offset)
         with self.Session() as s:
             return list(s.scalars(q))
 
     def cached(self, user_id: int, scenario_hash: str) -> Optional[Job]:
         with self.Session() as s:
-            return s.scalar(select(Job).options(_LIGHT).where(Job.user_id == user_id, Job.scenario_hash == scenario_hash,
+            return s.scalar(select(Job).where(Job.user_id == user_id, Job.scenario_hash == scenario_hash,
                                               Job.state == "succeeded", Job.kind != "validation")
                             .order_by(Job.finished_at.desc()).limit(1))
 
     def latest(self, kind: str, states: Iterable[str], scenario_hash: Optional[str] = None) -> Optional[Job]:
-        q = select(Job).options(_LIGHT).where(Job.kind == kind, Job.state.in_(list(states)))
+        q = select(Job).where(Job.kind == kind, Job.state.in_(list(states)))
         if scenario_hash is not None:
             q = q.where(Job.scenario_hash == scenario_hash)
         with self.Session() as s:
@@ -220,7 +244,7 @@ class Store:
                                         Job.cancel_requested.is_(False))
                       .values(cancel_requested=True, cancel_requested_at=now,
                               message="cancel requested"))
-        return self.get(job_id)
+        return self.get(job_id, light=True)
 
     # -------------------------------------------------- engine side (dispatcher)
     def dispatch_next(self, n: int) -> list[tuple[str, str]]:
@@ -398,6 +422,8 @@ class Store:
             j.started_at = j.started_at or now
             j.heartbeat_at = now
             j.message = f"started on {worker} (attempt {j.attempts})"
+            # the task runs this scenario: read once here, from its own small table
+            set_committed_value(j, "scenario_row", s.get(JobScenario, job_id))
             return j
 
     def beat(self, job_id: str, key: str, progress: Optional[float], message: Optional[str]) -> tuple[bool, bool]:
@@ -452,6 +478,12 @@ class Store:
             m = s.get(Measurement, mid)
             if m is not None:
                 s.delete(m)
+
+
+def _new_job(user_id: int, kind: str, scenario_json: str, scenario_hash: str, name: str) -> Job:
+    jid = new_id()
+    return Job(id=jid, user_id=user_id, kind=kind, name=name, state="queued", scenario_hash=scenario_hash,
+               message="queued", metrics={}, scenario_row=JobScenario(job_id=jid, text=scenario_json))
 
 
 def _finite_or_none(v):
