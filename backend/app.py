@@ -202,6 +202,8 @@ def create_app(settings: Optional[Settings] = None, *, start_engine: bool = True
         app.state.local_user = store.ensure_user(settings.local_user) if not settings.keys_required else None
         engine = Engine(settings, store)
         engine.notifier.bind(asyncio.get_running_loop())
+        if settings.embedded:  # the workers are on this host: they can tell the waiters directly
+            await engine.notifier.listen()
         app.state.engine = engine
         offload = Offload(settings.request_workers, settings.request_memory_limit, settings.request_timeout,
                           settings.analysis_modules)
@@ -217,6 +219,7 @@ def create_app(settings: Optional[Settings] = None, *, start_engine: bool = True
             offload.stop()
             warm.cancel()
             await asyncio.to_thread(engine.stop)
+            engine.notifier.close()
 
     app = FastAPI(title="TrackVib", version=solvers.__version__, lifespan=lifespan, docs_url=None, redoc_url=None,
                   description="Railway track-vibration assessment: scenarios in, jobs on Dask, results as files.")

@@ -74,9 +74,32 @@ class Notifier:
     def __init__(self):
         self.loop = None
         self._waiters: dict[str, set] = {}
+        self.address: Optional[tuple[str, int]] = None  # of :meth:`listen`'s socket
+        self._transport = None
 
     def bind(self, loop) -> None:
         self.loop = loop
+
+    async def listen(self) -> tuple[str, int]:
+        """Also wake on a datagram ``<job id>`` sent to a loopback UDP port (embedded mode: the
+        worker sends one after it recorded the job's outcome, :func:`~backend.jobs.task.notify_end`).
+
+        Dask's own news of a task's end takes four hand-overs (worker loop, scheduler, client,
+        callback thread) before it reaches :meth:`notify`; the datagram takes one. It is only a
+        hint: a waiter re-reads the row, so a forged or lost datagram costs a read or nothing
+        (the engine's callback and the 1 s re-read still come)."""
+        import asyncio
+        loop = asyncio.get_running_loop()
+        self.loop = loop
+        self._transport, _ = await loop.create_datagram_endpoint(lambda: _Datagrams(self),
+                                                                 local_addr=("127.0.0.1", 0))
+        self.address = self._transport.get_extra_info("sockname")[:2]
+        return self.address
+
+    def close(self) -> None:
+        if self._transport is not None:
+            self._transport.close()
+            self._transport, self.address = None, None
 
     def notify(self, job_id: str) -> None:
         if self.loop is not None and job_id in self._waiters:
@@ -116,6 +139,25 @@ class Notifier:
             self.discard(job_id, f)
 
 
+class _Datagrams:
+    """asyncio datagram protocol of :meth:`Notifier.listen` (runs on the API's loop)."""
+
+    def __init__(self, notifier: Notifier):
+        self.notifier = notifier
+
+    def connection_made(self, transport) -> None:
+        pass
+
+    def datagram_received(self, data: bytes, addr) -> None:
+        self.notifier._fire(data[:64].decode("ascii", "replace"))
+
+    def error_received(self, exc) -> None:
+        log.debug("notification socket: %s", exc)
+
+    def connection_lost(self, exc) -> None:
+        pass
+
+
 class Engine:
     def __init__(self, settings: Settings, store: Store):
         self.settings, self.store = settings, store
@@ -125,6 +167,7 @@ class Engine:
         self.events_set: set[str] = set()
         self.restarted: set[str] = set()
         self._wake = threading.Event()
+        self._turn_lock = threading.Lock()  # a turn of the loop, or a submit's own dispatch
         self._cancel_due = threading.Event()  # a cancel was requested through this API
         self._stop = threading.Event()
         self._thread: Optional[threading.Thread] = None
@@ -203,6 +246,22 @@ class Engine:
                     obj.close(timeout=10)
             except Exception:  # shutting down: a client or cluster that fails to close is abandoned with the process
                 log.debug("closing %r at shutdown", obj, exc_info=True)
+
+    def dispatch_now(self) -> None:
+        """Dispatch what is queued from the calling thread (a submit's, right after its
+        admission), instead of waking the engine thread for it: one hand-over less on every
+        job's path. When the engine is busy with a turn (or standby, or not started), it is
+        woken instead, as before."""
+        if not self.active.is_set() or self.client is None or not self._turn_lock.acquire(blocking=False):
+            self._wake.set()
+            return
+        try:
+            self._dispatch()
+        except Exception:  # the engine's turn will retry (and report the error)
+            log.debug("dispatch from the submit", exc_info=True)
+            self._wake.set()
+        finally:
+            self._turn_lock.release()
 
     def wake(self, cancel: bool = False) -> None:
         """Run the loop now (a submit, a task's end); ``cancel``: a cancel was requested."""
@@ -321,7 +380,8 @@ class Engine:
         while not self._stop.is_set():
             self._wake.clear()  # before the work: a wake() during it runs the loop again at once
             try:
-                self._turn()
+                with self._turn_lock:
+                    self._turn()
                 self.error = ""
             except Exception as exc:  # keep the engine alive: a DB or scheduler hiccup must not end it
                 self.error = f"{type(exc).__name__}: {exc}"
@@ -384,6 +444,8 @@ class Engine:
                 return  # every worker is suspect: wait for restarts rather than feed a frozen one
             place = {"workers": healthy, "allow_other_workers": False}
         cfg = self.settings.worker_config()
+        if self.notifier.address is not None:
+            cfg["notify"] = list(self.notifier.address)
         for job_id, key in self.store.dispatch_next(free):
             fut = self.client.submit(execute_job, job_id, key, cfg, self.settings.max_attempts,
                                      key=key, pure=False, retries=0, **place)

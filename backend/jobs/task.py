@@ -13,6 +13,7 @@ import functools
 import json
 import logging
 import os
+import socket
 import threading
 import time
 import traceback
@@ -225,19 +226,36 @@ def execute_job(job_id: str, key: str, cfg: dict, max_attempts: int = 3) -> str:
     from solvers.cooperative import checking
     try:
         with checking(mon.check):  # solver loops reached without a callback still see a cancel
-            return _execute(store, job, job_id, key, cfg, mon, res_dir, rel)
+            state = _execute(store, job, job_id, key, cfg, mon, res_dir, rel)
     except Cancelled:
         store.finish(job_id, key, "cancelled", "cancelled by the user")
-        return "cancelled"
+        state = "cancelled"
     except Superseded:
         return "skipped"
     except Exception as exc:  # the analysis failed: record why, honestly
         tb = traceback.format_exc(limit=8)
         store.finish(job_id, key, "failed", f"{type(exc).__name__}: {exc}"[:500],
                      error=f"{type(exc).__name__}: {exc}\n{tb}")
-        return "failed"
+        state = "failed"
     finally:
         mon.stop()
+    if state != "skipped":
+        notify_end(cfg, job_id)
+    return state
+
+
+def notify_end(cfg: dict, job_id: str) -> None:
+    """The outcome is committed: tell the API's waiters at once (a datagram to the loopback
+    port in ``cfg["notify"]``, embedded mode only; :meth:`backend.jobs.engine.Notifier.listen`).
+    Best effort: without it they learn of the end through Dask a few hand-overs later."""
+    addr = cfg.get("notify")
+    if not addr:
+        return
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.sendto(job_id.encode("ascii", "replace")[:64], (str(addr[0]), int(addr[1])))
+    except OSError:  # no such port any more (the API restarted): Dask's news still comes
+        log.debug("end notification of job %s", job_id, exc_info=True)
 
 
 def _execute(store: Store, job, job_id: str, key: str, cfg: dict, mon: _Monitor, res_dir: Path, rel: str) -> str:

@@ -100,3 +100,37 @@ def test_a_worker_opens_its_own_database_and_says_when_the_job_is_not_in_it(tmp_
     assert execute_job(job.id, key, cfg) == "failed"  # claimed there ("{}" is no scenario), and recorded
     j = main.get(job.id)
     assert j.state == "failed" and j.attempts == 1 and "ValidationError" in j.message
+
+
+def test_a_workers_end_datagram_wakes_the_long_poll_waiters_of_that_job_only():
+    """The worker's datagram after it recorded an outcome (backend/jobs/task.py notify_end)
+    reaches the API's waiters of that job directly, not through Dask's four hand-overs; a
+    task without the API's address (scale-out: workers on other hosts) sends nothing."""
+    import asyncio
+
+    from backend.jobs.engine import Notifier
+    from backend.jobs.task import notify_end
+
+    async def run():
+        n = Notifier()
+        host, port = await n.listen()
+        assert host == "127.0.0.1" and port > 0  # loopback only
+        try:
+            mine, other = n.register("job1"), n.register("job2")
+            notify_end({"notify": [host, port]}, "job1")
+            await asyncio.wait_for(mine, 5.0)
+            await asyncio.sleep(0.05)
+            assert not other.done()
+            notify_end({}, "job2")  # no address: nothing sent, nothing raised
+            notify_end({"notify": [host, 9]}, "job2")  # a port nobody listens on: nothing raised
+            await asyncio.sleep(0.05)
+            assert not other.done()
+        finally:
+            n.close()
+    asyncio.run(run())
+
+
+def test_the_embedded_api_listens_for_the_workers_end_datagrams(quiet_app):
+    c, s = quiet_app
+    addr = c.app.state.engine.notifier.address
+    assert addr is not None and addr[0] == "127.0.0.1"

@@ -86,15 +86,20 @@ async def submit(request: Request, response: Response,
         if old is not None:
             response.status_code = 200
             return JobOut.of(old, cached=True)
+    engine = request.app.state.engine
+
+    def admit_and_dispatch() -> Job:
+        j = store.admit(user.id, out["kind"], out["scenario_json"], h, out["name"],
+                        queue_limit=settings.queue_limit, user_limit=settings.user_queue_limit)
+        engine.dispatch_now()  # in this thread: the engine thread need not wake for it
+        return j
     try:
-        job = await asyncio.to_thread(store.admit, user.id, out["kind"], out["scenario_json"], h, out["name"],
-                                      queue_limit=settings.queue_limit, user_limit=settings.user_queue_limit)
+        job = await asyncio.to_thread(admit_and_dispatch)
     except QueueFull as exc:
         who = "jobs are waiting already" if exc.scope == "queue" else "of your jobs are waiting already"
         raise HTTPException(429, f"queue: {exc.limit} {who} "
                                  f"({'TRACKVIB_QUEUE_LIMIT' if exc.scope == 'queue' else 'TRACKVIB_USER_QUEUE_LIMIT'}); "
                                  "retry later", headers={"Retry-After": "5"}) from None
-    request.app.state.engine.wake()
     response.headers["Location"] = f"/api/v1/jobs/{job.id}"
     return JobOut.of(job)
 
