@@ -1,7 +1,9 @@
 """The job engine: a dispatcher and a reconciler around one Dask client.
 
 Runs in one background thread of the API process with a synchronous Dask client; the
-routes never touch Dask, only the database. Each loop:
+routes touch only the database, except that a submission dispatches from its own worker
+thread right after its admission (:meth:`Engine.dispatch_now`, under the same lock as a turn
+of the loop; when the loop is busy it is woken instead). Each loop:
 
 1. dispatch: while fewer than ``concurrency`` jobs are in the engine, give the oldest
    queued job a deterministic key ``job-<id>-<n>`` and submit :func:`execute_job`;
@@ -14,6 +16,10 @@ routes never touch Dask, only the database. Each loop:
 
 Embedded mode starts a ``LocalCluster`` on 127.0.0.1 (worker processes, one thread each,
 dashboard on a free loopback port); with ``DASK_SCHEDULER_ADDRESS`` the same code uses that scheduler.
+In embedded mode the API also listens on a loopback UDP port whose address travels in the
+task's ``cfg``: the worker sends the job id there once the outcome is committed, and the
+job's long-poll waiters wake at once (:meth:`Notifier.listen`; Dask's own news of the end,
+which the engine still collects, comes a few hand-overs later).
 On shutdown every job held by the engine becomes ``interrupted``; at start they (and any
 left ``running`` by a service that died) go back to the queue, with the interrupted attempt
 given back.
@@ -252,7 +258,8 @@ class Engine:
         admission), instead of waking the engine thread for it: one hand-over less on every
         job's path. When the engine is busy with a turn (or standby, or not started), it is
         woken instead, as before."""
-        if not self.active.is_set() or self.client is None or not self._turn_lock.acquire(blocking=False):
+        if self._stop.is_set() or not self.active.is_set() or self.client is None \
+                or not self._turn_lock.acquire(blocking=False):
             self._wake.set()
             return
         try:
