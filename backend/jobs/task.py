@@ -225,23 +225,24 @@ def execute_job(job_id: str, key: str, cfg: dict, max_attempts: int = 3) -> str:
     clean_temp_files(res_dir)  # left by an attempt whose worker was killed
     from solvers.cooperative import checking
     try:
-        with checking(mon.check):  # solver loops reached without a callback still see a cancel
-            state = _execute(store, job, job_id, key, cfg, mon, res_dir, rel)
-    except Cancelled:
-        store.finish(job_id, key, "cancelled", "cancelled by the user")
-        state = "cancelled"
-    except Superseded:
-        return "skipped"
-    except Exception as exc:  # the analysis failed: record why, honestly
-        tb = traceback.format_exc(limit=8)
-        store.finish(job_id, key, "failed", f"{type(exc).__name__}: {exc}"[:500],
-                     error=f"{type(exc).__name__}: {exc}\n{tb}")
-        state = "failed"
+        try:
+            with checking(mon.check):  # solver loops reached without a callback still see a cancel
+                state = _execute(store, job, job_id, key, cfg, mon, res_dir, rel)
+        except Cancelled:
+            store.finish(job_id, key, "cancelled", "cancelled by the user")
+            state = "cancelled"
+        except Superseded:
+            return "skipped"
+        except Exception as exc:  # the analysis failed: record why, honestly
+            tb = traceback.format_exc(limit=8)
+            store.finish(job_id, key, "failed", f"{type(exc).__name__}: {exc}"[:500],
+                         error=f"{type(exc).__name__}: {exc}\n{tb}")
+            state = "failed"
+        if state != "skipped":
+            notify_end(cfg, job_id)  # before the heartbeat thread is woken to stop: it would compete for the GIL
+        return state
     finally:
         mon.stop()
-    if state != "skipped":
-        notify_end(cfg, job_id)
-    return state
 
 
 def notify_end(cfg: dict, job_id: str) -> None:

@@ -216,6 +216,26 @@ def test_long_poll_returns_when_done(c, A):
     assert time.monotonic() - t0 < 1  # already over: no waiting
 
 
+def test_a_submission_dispatches_its_job_itself(c, A, app_env, monkeypatch):
+    """The submit's thread dispatches the job right after admitting it (Engine.dispatch_now):
+    the engine thread's wake is not on a job's path. With the engine loop's turns made empty
+    (and its period long, so no turn holds the lock when the submit comes), the job is still
+    dispatched, runs, and its long poll ends (woken by the worker's datagram)."""
+    eng = app_env["app"].state.engine
+    monkeypatch.setattr(eng, "_turn", lambda: None)
+    monkeypatch.setattr(eng.settings, "poll_interval", 30.0)
+    time.sleep(0.5)  # a turn under way ends; the loop then waits for a wake
+    try:
+        j = submit(c, A, steps=1, dt=0.01)
+        t0 = time.monotonic()
+        r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 20}, headers=A).json()
+        assert r["state"] == "succeeded" and r["attempts"] == 1, r
+        assert time.monotonic() - t0 < 15
+    finally:
+        monkeypatch.undo()
+        eng.wake()  # back to the usual period
+
+
 def test_sse_progress_stream(c, A):
     j = submit(c, A, steps=20, dt=0.1)
     events = []
