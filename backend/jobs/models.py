@@ -60,7 +60,8 @@ class Job(Base):
     #: while its scenario (up to the body limit; 48 kB for the Solares preset) never changes.
     #: Loaded only where asked for (``Store.get(light=False)``, the claim); else reading it raises.
     scenario_row: Mapped[Optional["JobScenario"]] = relationship(lazy="raise", uselist=False,
-                                                                 cascade="all, delete-orphan")
+                                                                 cascade="all, delete-orphan",
+                                                                 passive_deletes=True)  # the database's ON DELETE CASCADE
 
     __table_args__ = (Index("ix_jobs_user_hash", "user_id", "scenario_hash", "state"),)
 
