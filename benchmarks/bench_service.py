@@ -17,8 +17,8 @@ service's own cost (HTTP, database, Dask, result files), not a solver's.
    run-to-run spread), p95 150-274 against 204-247 ms; the service's CPU per job 92-111 ms
    against 71-82 ms (Dask's idle loops in the embedded cluster were most of it). After the
    third round (the scenario in its own table, the dispatch in the submit's thread, the
-   worker's end datagram) at load 11-13: main 80-107 ms median, branch 58-69 ms (0.64-0.76 of
-   main in three runs), p95 136-299 against 92-215 ms. The 30 ms goal is not shown at that
+   worker's end datagram) at load 9-13: main 69-107 ms median, branch 50-69 ms (0.64-0.87 of
+   main in five runs), p95 131-299 against 86-215 ms. The 30 ms goal is not shown at that
    load: ~12 process and thread hand-overs each wait for a core. The tables are in
    docs/architecture.md ("where the time goes").
 2. throughput: 20 concurrent clients submit 200 trivial jobs in all and wait for each; all
