@@ -85,6 +85,8 @@ class Params:
     R: float           # wheel radius [m]
     k_c: float         # linearised contact stiffness [N/m]
     axles: tuple       # axle positions behind the first axle [m]
+    kGA: float = math.inf   # rail shear stiffness κ·G·A [N] (inf: Euler–Bernoulli rail)
+    rhoI: float = 0.0       # rail rotary inertia ρ·I per length [kg·m]
 
 
 def params_from(s: Scenario) -> Params:
@@ -93,12 +95,14 @@ def params_from(s: Scenario) -> Params:
     Q = car.static_axle_load / 2.0
     R = s.contact.wheel_radius
     k_c = float(linearised_stiffness(hertz_constant_paper002(R), Q))
-    return Params(EI=tr.rail.E * tr.rail.second_moment, m_r=tr.rail.mass_per_length,
+    r = tr.rail
+    return Params(EI=r.E * r.second_moment, m_r=r.mass_per_length,
                   k_p=tr.pad.stiffness, c_p=tr.pad.damping, m_s=tr.sleeper.mass / 2.0,
                   s=tr.sleeper.spacing, k_b=tr.ballast.stiffness, c_b=tr.ballast.damping,
                   m1=car.unsprung_mass / 2, m2=car.sprung_mass / 2,
                   k2=car.primary_stiffness / 2, c2=car.primary_damping / 2, Q=Q, R=R, k_c=k_c,
-                  axles=tuple(float(a) for a in s.train.axle_positions()))
+                  axles=tuple(float(a) for a in s.train.axle_positions()),
+                  kGA=r.shear_coefficient * r.G * r.area, rhoI=r.density * r.second_moment)
 
 
 @dataclass(frozen=True)
@@ -186,18 +190,97 @@ def _bands(f: np.ndarray) -> np.ndarray:
     return W / W.sum(axis=0, keepdims=True)
 
 
-def track_terms(p: Params, omega: np.ndarray, ext: Extension):
-    """α_R(ω) [m/N], λ(ω) [1/m], ρ(ω) [-] of the smeared-support rail."""
-    w = np.asarray(omega, float)
+def _support(p: Params, w, ext: Extension):
+    """(κ(ω) = K_sup/s − m_r ω² [N/m²], K_p, D = K_p + K_b − ω² m_s) of the smeared support."""
     Kp = p.k_p + 1j * w * p.c_p * ext.damping_factor
     Kb = p.k_b * ext.ballast_factor + 1j * w * p.c_b * ext.damping_factor
     D = Kp + Kb - w ** 2 * p.m_s
     Ksup = Kp * (Kb - w ** 2 * p.m_s) / D
-    kappa = Ksup / p.s - p.m_r * w ** 2
+    return Ksup / p.s - p.m_r * w ** 2 + 0j, Kp, D
+
+
+def timoshenko_waves(p: Params, omega, ext: Extension):
+    """Decay constants γ₁, γ₂ [1/m] (Re γ > 0) and amplitudes c₁, c₂ [-] of the Timoshenko rail on
+    the smeared support under a harmonic point force: w(x) = F α (c₁ e^{−γ₁|x|} + c₂ e^{−γ₂|x|}).
+
+    Derivation (downward w, cross-section rotation θ, G_s = κGA, harmonic e^{iωt}, κ̃ = κ(ω) of
+    :func:`_support`, rail mass in κ̃):  G_s(w'' − θ') − κ̃ w = −F δ(x),  EI θ'' + G_s(w' − θ) +
+    ρI ω² θ = 0. With w, θ ∝ e^{−γx} (x > 0): G_s γ Θ = (κ̃ − G_s γ²) W and
+
+        G_s EI γ⁴ + (G_s ρI ω² − κ̃ EI) γ² + κ̃ (G_s − ρI ω²) = 0,
+
+    a quadratic in γ² (G_s → ∞, ρI → 0: EI γ⁴ + κ̃ = 0, γ = λ(1 ± i), the Euler beam). Symmetry
+    gives θ(0) = 0: b₁A₁ + b₂A₂ = 0 with b_j = κ̃/(G_s γ_j) − γ_j = Θ_j/W_j; the shear-force jump
+    G_s(w'(0⁺) − θ(0⁺)) = −F/2 gives γ₁A₁ + γ₂A₂ = F/(2G_s). Hence c₁ = b₂/(b₂ − b₁),
+    c₂ = −b₁/(b₂ − b₁) and (the G_s terms cancel exactly)
+
+        α = (A₁ + A₂)/F = (γ₁γ₂ + κ̃/G_s) / (2 κ̃ (γ₁ + γ₂)),
+
+    whose Euler limit γ₁γ₂/(2κ̃(γ₁ + γ₂)) = 1/(8EIλ³) is the receptance below. Static closed form
+    (Winkler foundation k, ρI irrelevant): tests/diagnosis/test_model.py. Shear makes the world-2
+    rail (56 kg/m, κ = 0.4) 3.5 % softer at ω → 0 and moves the wheel–track (P2) resonance from
+    48.75 to 48.1 Hz, as the Timoshenko FE track of ``solvers.track`` has it (docs/diagnosis.md).
+    """
+    w = np.asarray(omega, float)
+    kap, _, _ = _support(p, w, ext)
+    G, EI, rI = p.kGA, p.EI, p.rhoI * w ** 2
+    a, b, c = G * EI, G * rI - kap * EI, kap * (G - rI)
+    disc = np.sqrt(b * b - 4 * a * c + 0j)
+    # the two roots without cancellation: u₁ from the larger-magnitude branch, u₂ = c/(a u₁)
+    q = -0.5 * (b + np.where(np.real(np.conj(b) * disc) >= 0, disc, -disc))
+    u1 = q / a
+    u2 = c / q
+    g1, g2 = np.sqrt(u1), np.sqrt(u2)
+    g1 = np.where(np.real(g1) < 0, -g1, g1)
+    g2 = np.where(np.real(g2) < 0, -g2, g2)
+    b1, b2 = kap / (G * g1) - g1, kap / (G * g2) - g2
+    c1, c2 = b2 / (b2 - b1), -b1 / (b2 - b1)
+    alpha = (g1 * g2 + kap / G) / (2 * kap * (g1 + g2))
+    return alpha, g1, g2, c1, c2
+
+
+def track_terms(p: Params, omega: np.ndarray, ext: Extension):
+    """α_R(ω) [m/N], λ(ω) [1/m], ρ(ω) [-] of the smeared-support rail.
+
+    λ is the Euler beam's (κ/4EI)^(1/4), also for a Timoshenko rail (``p.kGA`` finite), where it
+    only sizes the band windows and the table of the spatial factor; α_R is then the Timoshenko
+    rail's (:func:`timoshenko_waves`) and its spatial factor :func:`rail_shape`.
+    """
+    w = np.asarray(omega, float)
+    kappa, Kp, D = _support(p, w, ext)
     lam = np.power(kappa / (4 * p.EI) + 0j, 0.25)
-    alpha = 1.0 / (8 * p.EI * lam ** 3)
+    if math.isfinite(p.kGA):
+        alpha = timoshenko_waves(p, w, ext)[0]
+    else:
+        alpha = 1.0 / (8 * p.EI * lam ** 3)
     rho = Kp / D
     return alpha, lam, rho
+
+
+def rail_shape(p: Params, omega, ext: Extension, x):
+    """N(x, ω) = w(x)/w(0) [-] of the rail under a point force at 0 (broadcast ω against x):
+    :func:`shape` for an Euler rail, c₁e^{−γ₁|x|} + c₂e^{−γ₂|x|} for a Timoshenko one."""
+    w = np.asarray(omega, float)
+    if not math.isfinite(p.kGA):
+        return shape(track_terms(p, w, ext)[1], x)
+    _, g1, g2, c1, c2 = timoshenko_waves(p, w, ext)
+    ax = np.abs(x)
+    return c1 * np.exp(-g1 * ax) + c2 * np.exp(-g2 * ax)
+
+
+def wave_scales(p: Params, omega, ext: Extension):
+    """(λ_m [1/m], δ [1/m]): the wavenumber scale that sizes the band windows (:func:`_band_plan`:
+    v|λ_m|/2π is the bandwidth of a band's spatial factor) and the slowest decay rate of the
+    spatial factor (where its table stops). Euler rail: λ and Re λ, as before; Timoshenko rail:
+    max|γ_j|/√2 (= |λ| in the Euler limit, where |γ| = √2|λ|) and min Re γ_j — its waves are
+    up to ~25 % shorter at 1.6 kHz than the Euler beam's, and the narrower margins folded 2e-3
+    of a flat's response back into its band (tests/diagnosis/test_model.py::test_banded_…)."""
+    w = np.asarray(omega, float)
+    _, lam, _ = track_terms(p, w, ext)
+    if not math.isfinite(p.kGA):
+        return lam, np.real(lam)
+    _, g1, g2, _, _ = timoshenko_waves(p, w, ext)
+    return np.maximum(np.abs(g1), np.abs(g2)) / math.sqrt(2.0), np.minimum(np.real(g1), np.real(g2))
 
 
 def shape(lam, x):
@@ -265,7 +348,12 @@ def _fe_static(p: Params, ballast_factor: float, void: bool, loads_at):
     le = p.s / ne_bay
     ne = ne_bay * nb
     nn = ne + 1
-    ke = beam_element(p.EI, 1.0, 1.0, 1.0, 1.0, 0.0, le, beam="euler")[0]   # the track model's element
+    # the track model's element (E = EI, I = 1; with shear G = κGA, A = κ = 1): Timoshenko when
+    # the rail has a finite shear stiffness, as in the dynamic terms (exact for a static beam)
+    if math.isfinite(p.kGA):
+        ke = beam_element(p.EI, 1.0, p.kGA, 1.0, 1.0, 0.0, le, beam="timoshenko")[0]
+    else:
+        ke = beam_element(p.EI, 1.0, 1.0, 1.0, 1.0, 0.0, le, beam="euler")[0]
     N = 2 * nn
     ab = np.zeros((4, N))
     for e in range(ne):
@@ -395,8 +483,9 @@ class Forward:
             pad_e = next_fast_len(pad_e + 1)
         f_e = np.fft.rfftfreq(pad_e, 1 / fs)
         fb = np.asarray(BAND_CENTRES_HZ)
-        _, lam_b, _ = track_terms(p, 2 * np.pi * fb, ext)
+        lam_b, dec_b = wave_scales(p, 2 * np.pi * fb, ext)
         alpha0, lam0, rho0 = track_terms(p, np.array([0.0]), ext)
+        dec0 = float(wave_scales(p, np.array([0.0]), ext)[1][0])
         stat = float(np.real(alpha0[0] * (rho0[0] if pa.location == "sleeper" else 1.0)))
         xs = [v * (self.t - (t_first + d / v)) for d in p.axles]
         t_e = pa.t0 - m0 / fs + np.arange(pad_e) / fs
@@ -408,15 +497,16 @@ class Forward:
         xmax = max(float(np.max(np.abs(x0e))), max(float(np.max(np.abs(x))) for x in xs)) + 2 * dx
         # beyond |x| = ln(1e7)/min Re λ every band's |N| < 1e-7 (N ~ e^{−Re λ |x|}): the table
         # stops there and N is zero beyond (a passage's far wheels cost nothing)
-        x_cut = math.log(1e7) / max(min(float(np.min(np.real(lam_b))), float(np.real(lam0[0]))), 1e-6)
+        x_cut = math.log(1e7) / max(min(float(np.min(dec_b)), dec0), 1e-6)
         xt = np.arange(0.0, min(xmax, x_cut) + 2 * dx, dx)
-        T = shape(lam_b[:, None], xt[None, :]).astype(np.complex64)
+        T = rail_shape(p, 2 * np.pi * fb[:, None], ext, xt[None, :]).astype(np.complex64)
         u_qs = np.zeros(self.pad)
         l0 = complex(lam0[0])
         l0 = l0.real if abs(l0.imag) < 1e-12 * abs(l0) else l0   # real at ω = 0: real arithmetic
         for x in xs:
             near = np.abs(x) < x_cut
-            u_qs[near] += p.Q * stat * np.real(shape(l0, x[near]))
+            u_qs[near] += p.Q * stat * np.real(rail_shape(p, np.zeros(1), ext, x[near]) if math.isfinite(p.kGA)
+                                                else shape(l0, x[near]))
         taper = np.zeros(pad_e)
         taper[:n_e] = 1.0
         nt = max(int(0.05 * fs), 2)
@@ -427,7 +517,9 @@ class Forward:
              "m0": m0, "n_e": n_e, "pad_e": pad_e, "f_e": f_e, "x0e": x0e, "taper_e": taper,
              "B_e": self._bands_on(pad_e, f_e), "lam_b": lam_b, "v": v,
              "ext": ext, "comb": np.exp(-2j * np.pi * f_e[:, None] * taus[None, :]).sum(axis=1)}
-        g["plan_e"] = _band_plan(g["B_e"], pad_e, fs, v, lam_b)
+        g["C"] = BAND_MARGIN_C if not math.isfinite(p.kGA) else BAND_MARGIN_C_SHEAR
+        g["C_wheel"] = BAND_MARGIN_C if not math.isfinite(p.kGA) else BAND_MARGIN_C_SHEAR_WHEEL
+        g["plan_e"] = _band_plan(g["B_e"], pad_e, fs, v, lam_b, g["C"])
         g["W0"] = _plan_W(g["plan_e"], T, dx, x0e[0], v / fs, pad_e)
         if len(self._geo) > 8:
             self._geo.clear()
@@ -465,7 +557,7 @@ class Forward:
         key = ("banded", k)
         if key not in g["W"]:
             if "plan" not in g:
-                g["plan"] = _band_plan(self.B, self.pad, self.pa.fs, g["v"], g["lam_b"])
+                g["plan"] = _band_plan(self.B, self.pad, self.pa.fs, g["v"], g["lam_b"], g["C_wheel"])
             x = g["x"][k]
             g["W"][key] = _plan_W(g["plan"], g["T"], g["dx"], x[0], g["v"] / self.pa.fs, self.pad)
         return g["W"][key]
@@ -651,9 +743,18 @@ class Forward:
 #: below ~(√2/C)⁴ of its peak (C = 6: 3e-3). Measured against the full-rate band signals:
 #: tests/diagnosis/test_model.py::test_banded_spatial_factor_matches_the_full_rate_one.
 BAND_MARGIN_C = 6.0
+#: The same for a Timoshenko rail (finite ``Params.kGA``): its spatial factor has a slope jump at
+#: the load (the shear force's jump, N'(0⁺) = −1/(2κGA·α)), whose spectrum falls as 1/κ² only,
+#: so what lies beyond the margin falls as 1/C, not 1/C⁴. C = 12 keeps the banded signals within
+#: the Euler rail's tolerances of the test above (rail path ≤ 3.7e-3 at 5–60 m/s, against 6.5e-3
+#: with C = 6) at no measurable cost (the band windows are set by the bands' own widths there).
+#: The per-wheel path (a flat's impulses, one wheel) needs C = 36 for its 1e-3 (2.2e-3 at C = 12,
+#: 60 m/s); it costs that path 1.2–2.3× more per run at 5–40 m/s.
+BAND_MARGIN_C_SHEAR = 12.0
+BAND_MARGIN_C_SHEAR_WHEEL = 36.0
 
 
-def _band_plan(B, pad, fs, v, lam_b):
+def _band_plan(B, pad, fs, v, lam_b, C=BAND_MARGIN_C):
     """Windows of the band signals at their own rates, for :func:`_spatial_banded`.
 
     Band b occupies the bins [k_lo, k_hi] of the padded grid (pad points, period T = pad/fs,
@@ -674,7 +775,7 @@ def _band_plan(B, pad, fs, v, lam_b):
         if k.size == 0:
             continue
         k_lo, k_hi = int(k[0]), int(k[-1])
-        mg = int(math.ceil(BAND_MARGIN_C * v * abs(complex(lam_b[b])) / (2 * np.pi) * T)) + 2
+        mg = int(math.ceil(C * v * abs(complex(lam_b[b])) / (2 * np.pi) * T)) + 2
         M = next_fast_len(k_hi - k_lo + 1 + 2 * mg)
         # band weight, doubled for the analytic signal (not at 0 Hz and Nyquist)
         wt = B[b, k] * np.where((k > 0) & (k < nf - 1), 2.0, 1.0)

@@ -30,12 +30,83 @@ def _passage(n=3000, fs=4096.0, speed=20.0):
 
 
 def test_static_receptance_is_winkler(p):
-    """ω → 0: α_R = β/(2k) with k the series pad–ballast stiffness per metre (docs/references.md [Hetényi 1946])."""
-    alpha, lam, rho = M.track_terms(p, np.array([0.0]), M.Extension())
+    """ω → 0, Euler rail (no shear): α_R = β/(2k) with k the series pad–ballast stiffness per
+    metre (docs/references.md [Hetényi 1946])."""
+    pe = replace(p, kGA=math.inf, rhoI=0.0)
+    alpha, lam, rho = M.track_terms(pe, np.array([0.0]), M.Extension())
     k = p.k_p * p.k_b / (p.k_p + p.k_b) / p.s
     beta = (k / (4 * p.EI)) ** 0.25
     assert abs(alpha[0].real / (beta / (2 * k)) - 1) < 1e-12
     assert abs(rho[0].real - p.k_p / (p.k_p + p.k_b)) < 1e-12
+
+
+def _timoshenko_by_wavenumber(p, f, x):
+    """w(x)/F of the Timoshenko rail on the smeared support by the inverse Fourier transform in
+    the wavenumber k — an independent route to :func:`M.timoshenko_waves`: with w, θ ∝ e^{ikx},
+    the rotation equation gives Θ = ikG_s W/(EIk² + G_s − ρIω²), and the force balance
+    W(k) = F / [G_s k² (EIk² − ρIω²)/(EIk² + G_s − ρIω²) + κ̃(ω)], w(x) = (1/π)∫₀^∞ W cos kx dk."""
+    from scipy.integrate import quad
+    w = 2 * np.pi * f
+    kap = complex(M._support(p, np.array([w]), M.Extension())[0][0])
+    G, EI, rI = p.kGA, p.EI, p.rhoI * w * w
+
+    def W(k):
+        k2 = np.asarray(k, float) ** 2
+        return 1.0 / (G * k2 * (EI * k2 - rI) / (EI * k2 + G - rI) + kap)
+
+    kw = dict(limit=400, epsabs=0.0, epsrel=1e-10)
+    if x == 0:
+        re = quad(lambda k: W(k).real, 0, np.inf, **kw)[0]
+        im = quad(lambda k: W(k).imag, 0, np.inf, **kw)[0]
+    else:
+        # trapezoid (quad's cosine weight lost the integral here): 2e-4 /m steps to 400 /m, where
+        # the waves are, then 1e-2 /m to 2e4 /m; W falls as 1/(G_s k²) (shear), so what is left
+        # beyond, ~1/(G_s k² x), is ~1e-17 m/N
+        re = im = 0.0
+        for k in (np.linspace(0.0, 400.0, 2_000_001), np.linspace(400.0, 2.0e4, 1_960_001)):
+            v = W(k) * np.cos(k * x)
+            re, im = re + np.trapezoid(v.real, k), im + np.trapezoid(v.imag, k)
+    return complex(re, im) / np.pi
+
+
+@pytest.mark.parametrize("f", [0.0, 48.0, 300.0, 1000.0])
+def test_timoshenko_rail_matches_the_wavenumber_integral(p, f):
+    """Point receptance and the transfer to 0.6 and 1.3 m of the Timoshenko rail (shear κGA and
+    rotary inertia ρI of the scenario's rail) on the smeared support against the inverse Fourier
+    transform of its wavenumber-domain dynamic stiffness (_timoshenko_by_wavenumber). Tolerances:
+    1e-6 at x = 0 (adaptive quadrature to ∞, relative 1e-10), 1e-5 of the point value for the
+    transfers (trapezoid to 2e4 /m: step and tail errors ~1e-7)."""
+    assert math.isfinite(p.kGA) and p.rhoI > 0
+    w = np.array([2 * np.pi * f])
+    alpha, _, _ = M.track_terms(p, w, M.Extension())
+    ref0 = _timoshenko_by_wavenumber(p, f, 0.0)
+    assert abs(alpha[0] / ref0 - 1) < 1e-6
+    for x in (0.6, 1.3):
+        got = alpha[0] * M.rail_shape(p, w, M.Extension(), x)[0]
+        assert abs(got - _timoshenko_by_wavenumber(p, f, x)) < 1e-5 * abs(ref0)
+
+
+def test_timoshenko_rail_has_the_euler_limit(p):
+    """κGA → ∞, ρI → 0: the Timoshenko terms reduce to the Euler beam's α = 1/(8EIλ³) and
+    N = e^{−λx}(cos λx + sin λx) (round-off of the quadratic's roots: 1e-7)."""
+    w = 2 * np.pi * np.array([0.0, 50.0, 400.0, 1500.0])
+    pe, pb = replace(p, kGA=math.inf, rhoI=0.0), replace(p, kGA=1e17, rhoI=0.0)
+    ae, lam, _ = M.track_terms(pe, w, M.Extension())
+    ab, _, _ = M.track_terms(pb, w, M.Extension())
+    assert np.max(np.abs(ab / ae - 1)) < 1e-7
+    for x in (0.0, 0.6, 2.0):
+        assert np.max(np.abs(M.rail_shape(pb, w, M.Extension(), x) - M.shape(lam, x))) < 1e-7
+
+
+def test_shear_softens_the_rail_as_the_fe_track_does(p):
+    """The shear of the rail (κ = 0.4, scenario default) makes the static receptance larger than
+    the Euler beam's by the closed-form factor (γ₁γ₂ + k/κGA)(β(1+i) + β(1−i)) / (2β²(γ₁ + γ₂))
+    — for UIC 60 on these pads ~4 %: a ballast factor fitted with an Euler surrogate to a real
+    (Timoshenko) rail comes out ~10 % low (docs/diagnosis.md)."""
+    pe = replace(p, kGA=math.inf, rhoI=0.0)
+    at = M.track_terms(p, np.array([0.0]), M.Extension())[0][0].real
+    ae = M.track_terms(pe, np.array([0.0]), M.Extension())[0][0].real
+    assert 1.01 < at / ae < 1.10
 
 
 def test_shape_is_one_at_the_load_and_decays(p):
@@ -43,6 +114,9 @@ def test_shape_is_one_at_the_load_and_decays(p):
     N = M.shape(lam[0], np.array([0.0, 1.0, 5.0]))
     assert abs(N[0] - 1) < 1e-12
     assert abs(N[2]) < abs(N[1]) < 1
+    Nt = M.rail_shape(p, np.array([2 * np.pi * 100.0]), M.Extension(), np.array([0.0, 1.0, 5.0]))
+    assert abs(Nt[0] - 1) < 1e-12
+    assert abs(Nt[2]) < abs(Nt[1]) < 1
 
 
 def test_flat_depth_and_extent(p):
@@ -124,14 +198,20 @@ def test_speed_stretches_axle_timing(p):
     assert abs(t2 - (0.3 + p.axles[-1] / 22.0)) < 1 / pa.fs
 
 
-def test_voided_seat_receptance_matches_the_fe_influence_lines(p):
+@pytest.mark.parametrize("rail, tol", [("euler", 0.01), ("timoshenko", 0.015)])
+def test_voided_seat_receptance_matches_the_fe_influence_lines(p, rail, tol):
     """α_v = α_R/(1 − D α_R) (the seat's support removed from the smeared rail) against the
-    static FE: the voided seat deflects w_void(0)/w_nom(0) times more (1.63 here)."""
+    static FE: the voided seat deflects w_void(0)/w_nom(0) times more (1.63 here, Euler rail).
+    Removing a point spring from a smeared beam is an approximation: measured 0.2 % off with the
+    Euler rail (tolerance 1 %) and 1.03 % with the Timoshenko rail, whose shear adds local
+    flexibility at the load (1.70 against the FE's 1.68; tolerance 1.5 %)."""
+    if rail == "euler":
+        p = replace(p, kGA=math.inf, rhoI=0.0)
     x, wv, wn = M.void_influence(p)
     i0 = np.argmin(np.abs(x))
     Kq, a_v, Kp, rho = M._hanging_terms(p, np.array([0.0]), M.Extension())
     alpha, _, _ = M.track_terms(p, np.array([0.0]), M.Extension())
-    assert abs((a_v[0].real / alpha[0].real) / (wv[i0] / wn[i0]) - 1) < 0.01
+    assert abs((a_v[0].real / alpha[0].real) / (wv[i0] / wn[i0]) - 1) < tol
 
 
 def test_contact_loop_reproduces_the_linear_limit(p):
@@ -260,8 +340,9 @@ BANDED_TOL = 5e-3
 BANDED_TOL_WHEEL = 1e-3
 
 
+@pytest.mark.parametrize("rail", ["euler", "timoshenko"])
 @pytest.mark.parametrize("speed", [5.0, 20.0, 40.0, 60.0])
-def test_banded_spatial_factor_matches_the_full_rate_one(p, speed):
+def test_banded_spatial_factor_matches_the_full_rate_one(p, speed, rail):
     """The band signals at their own rates (model._spatial_banded, what the forward model
     runs) against every band at the full rate (Forward._spatial, the model's definition):
     the same Σ_b Re{N(x_k(t), ω_b) z_b(t)} up to the product's spectrum beyond the window's
@@ -270,6 +351,9 @@ def test_banded_spatial_factor_matches_the_full_rate_one(p, speed):
     a white roughness and a dip (all bands, an impulse), the per-wheel path with a flat.
     Tolerances BANDED_TOL, BANDED_TOL_WHEEL of the RMS: see their comment."""
     fs = 5120.0
+    tol, tol_w = BANDED_TOL, BANDED_TOL_WHEEL
+    if rail == "euler":
+        p = replace(p, kGA=math.inf, rhoI=0.0)
     p8 = replace(p, axles=(0.0, 2.5, 14.0, 16.5, 20.0, 22.5, 34.0, 36.5))
     pa = M.Passage(fs=fs, n=int((36.5 / speed + 1.5) * fs), t0=0.0, speed=speed, t_first=0.75, sensor_x=0.4)
     fw = M.Forward(p8, pa)
@@ -281,7 +365,7 @@ def test_banded_spatial_factor_matches_the_full_rate_one(p, speed):
     y0 = fw._spatial(G, fw._table(g["T"], g["dx"], g["x0e"]), g["B_e"], g["pad_e"])
     full = np.fft.irfft(np.fft.rfft(y0) * g["comb"], g["pad_e"])[g["m0"]:g["m0"] + fw.pad]
     err = np.std(banded[:pa.n] - full[:pa.n]) / np.std(full[:pa.n])
-    assert err < BANDED_TOL, err
+    assert err < tol, err
     # per-wheel path: a 50 mm flat on wheel 2
     bare = replace(pa, profile_x=None)
     r = M.irregularity(p8, bare, M.Extension(flats=((2, 0.05, 0.7),)), pa.sensor_x + g["x"][2], 2)
@@ -290,7 +374,7 @@ def test_banded_spatial_factor_matches_the_full_rate_one(p, speed):
     full_k = fw._spatial(Gk, fw._wheel_W(g, 2), fw.B, fw.pad)
     banded_k = np.fft.irfft(M._spatial_banded(Gk, fw._wheel_W_banded(g, 2), g["plan"], fw.pad), fw.pad)
     err_k = np.std(banded_k[:pa.n] - full_k[:pa.n]) / np.std(full_k[:pa.n])
-    assert err_k < BANDED_TOL_WHEEL, err_k
+    assert err_k < tol_w, err_k
 
 
 def test_compiled_contact_loop_is_the_python_loop(p):
