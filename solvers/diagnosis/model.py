@@ -7,16 +7,24 @@ frequency-domain surrogate used inside the fits. One rail, vertical only, SI uni
 
 Physics (all derived here; see docs/diagnosis.md)
 --------------------------------------------------
-Track: Euler–Bernoulli rail (EI, m_r) on a continuous viscoelastic support equal to the
-discrete rail seat smeared over the sleeper spacing ``s``: pad K_p = k_p + iωc_p in series with
-the sleeper half-mass m_s on the ballast K_b = k_b + iωc_b,
+Track: a rail (EI, m_r; Timoshenko: shear stiffness κGA and rotary inertia ρI of the
+scenario's rail) on a continuous viscoelastic support equal to the discrete rail seat smeared
+over the sleeper spacing ``s``: pad K_p = k_p + iωc_p in series with the sleeper half-mass m_s on
+the ballast K_b = k_b + iωc_b,
 
     K_sup(ω) = K_p (K_b − ω² m_s) / (K_p + K_b − ω² m_s),   κ(ω) = K_sup/s − m_r ω²,
 
-and the infinite beam's response to a harmonic point force F at distance x (principal fourth
-root λ = (κ/4EI)^(1/4); the limit κ → k real gives the Winkler beam, docs/references.md [Hetényi 1946]):
+and the infinite beam's response to a harmonic point force F at distance x, w = F α_R(ω) N(x, ω).
+Euler–Bernoulli rail (principal fourth root λ = (κ/4EI)^(1/4); the limit κ → k real gives the
+Winkler beam, docs/references.md [Hetényi 1946]):
 
     w(x, ω) = F/(8 EI λ³) · e^{−λ|x|} (cos λ|x| + sin λ|x|) = F α_R(ω) N(x, ω).
+
+Timoshenko rail (what :func:`params_from` builds; :func:`timoshenko_waves` has the derivation):
+two decay constants γ₁, γ₂ from a quadratic in γ², N = c₁e^{−γ₁|x|} + c₂e^{−γ₂|x|}. The shear of
+a 56 kg/m rail makes the track 3.5–5.7 % softer than the Euler beam at low frequency, which
+moved the wheel–track (P2) resonance of world 2's nominal track by 2–3 % — what a ballast factor
+of ~0.9 absorbed in the Euler surrogate — and 2–4 dB above 800 Hz (issue 10).
 
 The sleeper below the loaded seat moves u_s = ρ(ω) w, ρ = K_p / (K_p + K_b − ω² m_s).
 
