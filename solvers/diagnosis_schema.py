@@ -3,6 +3,8 @@ without importing the diagnosis (which imports the schema): one definition for t
 the API's OpenAPI document and the browser."""
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 #: The catalogue of causes, with the exact identifiers of issue 6.
@@ -38,6 +40,7 @@ class DiagnosisOptions(BaseModel):
     causes: list[str] = Field(default_factory=lambda: list(CAUSES), description="Causes to consider [-]")
     max_causes: int = Field(2, ge=1, le=4, description="Most causes combined in the extended model [-]")
     min_gain_pct: dict[str, float] = Field(default_factory=lambda: dict(MIN_GAIN_PCT), description="Smallest validated gain per cause [%]")
+    rail_beam: Literal["euler", "timoshenko"] = Field("euler", description="Rail beam theory of the surrogate [-]: 'euler' (Euler–Bernoulli, the default) or 'timoshenko' (shear and rotary inertia of the scenario's rail: its shear coefficient, G and area); see docs/diagnosis.md, 'Timoshenko rail'")
 
     @field_validator("min_gain_pct", mode="before")
     @classmethod

@@ -523,8 +523,8 @@ def _condition(rec, f_max: float, window):
 
 def make_contexts(inp: DiagnosisInput, progress=None):
     nom = inp.nominal
-    p = params_from(nom)
     opt = inp.options
+    p = params_from(nom, opt.rail_beam)
     sens = {s.name: s for s in nom.sensors}
     per_passage = []
     for ip, mp in enumerate(inp.passages):

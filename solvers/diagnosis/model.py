@@ -20,7 +20,8 @@ Winkler beam, docs/references.md [Hetényi 1946]):
 
     w(x, ω) = F/(8 EI λ³) · e^{−λ|x|} (cos λ|x| + sin λ|x|) = F α_R(ω) N(x, ω).
 
-Timoshenko rail (what :func:`params_from` builds; :func:`timoshenko_waves` has the derivation):
+Timoshenko rail (:func:`params_from` with beam='timoshenko', the diagnosis option
+``rail_beam``; :func:`timoshenko_waves` has the derivation):
 two decay constants γ₁, γ₂ from a quadratic in γ², N = c₁e^{−γ₁|x|} + c₂e^{−γ₂|x|}. The shear of
 a 56 kg/m rail makes the track 3.5–5.7 % softer than the Euler beam at low frequency, which
 moved the wheel–track (P2) resonance of world 2's nominal track by 2–3 % — what a ballast factor
@@ -97,8 +98,17 @@ class Params:
     rhoI: float = 0.0       # rail rotary inertia ρ·I per length [kg·m]
 
 
-def params_from(s: Scenario) -> Params:
-    """Surrogate parameters from a scenario (one rail: per-axle vehicle values halved)."""
+def params_from(s: Scenario, beam: str = "euler") -> Params:
+    """Surrogate parameters from a scenario (one rail: per-axle vehicle values halved).
+
+    ``beam``: 'euler' (Euler–Bernoulli rail, ``kGA`` infinite) or 'timoshenko' (the rail's
+    κGA = shear_coefficient·G·A and ρI = density·I; DiagnosisOptions.rail_beam). Euler stays the
+    default: the truth world of the tests (tests/diagnosis/truth_world.py) is an Euler rail, and
+    its joint depth came out 3.4 % low with the Timoshenko surrogate (1.383 vs 1.432 mm, outside
+    its 1-σ of 0.01 mm); world 2 (Timoshenko FE) is matched better by 'timoshenko'.
+    """
+    if beam not in ("euler", "timoshenko"):
+        raise ValueError(f"rail beam theory {beam!r}: give 'euler' or 'timoshenko'")
     tr, car = s.track, s.train.cars[0]
     Q = car.static_axle_load / 2.0
     R = s.contact.wheel_radius
@@ -110,7 +120,8 @@ def params_from(s: Scenario) -> Params:
                   m1=car.unsprung_mass / 2, m2=car.sprung_mass / 2,
                   k2=car.primary_stiffness / 2, c2=car.primary_damping / 2, Q=Q, R=R, k_c=k_c,
                   axles=tuple(float(a) for a in s.train.axle_positions()),
-                  kGA=r.shear_coefficient * r.G * r.area, rhoI=r.density * r.second_moment)
+                  kGA=r.shear_coefficient * r.G * r.area if beam == "timoshenko" else math.inf,
+                  rhoI=r.density * r.second_moment if beam == "timoshenko" else 0.0)
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,21 @@ from solvers.diagnosis import model as M  # noqa: E402
 
 @pytest.fixture(scope="module")
 def p():
-    return M.params_from(tw.nominal_scenario())
+    """World 1's nominal site with the Timoshenko rail (the tests that need an Euler rail make
+    one with kGA = inf, ρI = 0, which is what params_from's default 'euler' builds)."""
+    return M.params_from(tw.nominal_scenario(), "timoshenko")
+
+
+def test_params_from_builds_the_chosen_rail():
+    """'euler' (default): no shear; 'timoshenko': κGA and ρI of the scenario's rail; anything
+    else: a clear error naming the choices."""
+    scn = tw.nominal_scenario()
+    pe, pt = M.params_from(scn), M.params_from(scn, "timoshenko")
+    r = scn.track.rail
+    assert math.isinf(pe.kGA) and pe.rhoI == 0.0
+    assert pt.kGA == pytest.approx(r.shear_coefficient * r.G * r.area) and pt.rhoI == pytest.approx(r.density * r.second_moment)
+    with pytest.raises(ValueError, match="euler"):
+        M.params_from(scn, "rayleigh")
 
 
 def _passage(n=3000, fs=4096.0, speed=20.0):
