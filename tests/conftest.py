@@ -76,12 +76,59 @@ def pytest_collection_modifyitems(config, items):
 
 
 # ----------------------------------------------------------------- timeline (suite-time work)
-# TRACKVIB_TEST_TIMELINE=FILE appends one JSON line per test: worker, node id, start and end
-# (wall clock, s) and the worker's own CPU seconds over the test (children not included: servers
-# and browsers run in other processes). It shows where a worker waits and which group ends last.
+# TRACKVIB_TEST_TIMELINE=FILE appends one JSON line per test: worker, node id, group, start and end
+# (wall clock, s), the worker's own CPU seconds over the test ("cpu") and the CPU of its child
+# processes over the test ("child_cpu": the services, clusters, chromium and CLI subprocesses a
+# test or fixture starts). Children are counted through psutil: every live descendant's own and
+# reaped-children CPU, plus the worker's reaped children (RUSAGE_CHILDREN); a process that exits
+# while its parent lives on is then counted in its parent's reaped time, so nothing is counted
+# twice ("child_cpu_by" splits it by kind of process). Lost: a process orphaned by its parent's
+# death (a SIGKILLed process group) since the last test end, and a process's CPU is counted at
+# the end of the test it ran in, so a session fixture's start (a server's imports) and a service's
+# background job land on the tests that were running then.
+# It shows where a worker waits, where the CPU goes and which group ends last.
 import json as _json  # noqa: E402
 import os as _os  # noqa: E402
+import resource as _resource  # noqa: E402
 import time as _time  # noqa: E402
+
+
+def _kind(p) -> str:
+    """What a descendant process is, for the timeline: the executable, and for Python the
+    module or script it runs (``backend.service_cli``, ``dask``, a multiprocessing worker)."""
+    try:
+        cmd = p.cmdline()
+    except Exception:       # gone, or not ours to read
+        return "?"
+    name = _os.path.basename(cmd[0]) if cmd else "?"
+    if name.startswith("python"):
+        if "-m" in cmd[1:-1]:
+            return "python -m " + cmd[cmd.index("-m") + 1]
+        if "-c" in cmd[1:-1]:
+            return "python -c " + ("multiprocessing" if "multiprocessing" in cmd[cmd.index("-c") + 1] else "...")
+        return "python " + (_os.path.basename(cmd[1]) if len(cmd) > 1 else "")
+    if name in ("dask", "trackvib", "chromium", "node") or name.startswith("chrom"):
+        return name + (" " + cmd[1] if name == "dask" and len(cmd) > 1 else "")
+    return name
+
+
+def _children_cpu() -> tuple[float, dict[str, float]]:
+    """CPU seconds (user + system) of every descendant of this process, live or reaped, and
+    the same split by kind of live process (``reaped`` for the worker's finished children)."""
+    ru = _resource.getrusage(_resource.RUSAGE_CHILDREN)
+    by = {"reaped": ru.ru_utime + ru.ru_stime}
+    try:
+        import psutil
+    except ImportError:        # reaped children only
+        return by["reaped"], by
+    for p in psutil.Process().children(recursive=True):
+        try:
+            t = p.cpu_times()
+        except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess):
+            continue
+        k = _kind(p)
+        by[k] = by.get(k, 0.0) + t.user + t.system + t.children_user + t.children_system
+    return sum(by.values()), by
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -90,10 +137,13 @@ def pytest_runtest_protocol(item, nextitem):
     if not path:
         yield
         return
-    t0, c0 = _time.time(), _time.process_time()
+    t0, c0, (k0, b0) = _time.time(), _time.process_time(), _children_cpu()
     yield
+    k1, b1 = _children_cpu()
     row = {"worker": _os.environ.get("PYTEST_XDIST_WORKER", "main"), "test": item.nodeid,
            "group": _group(item) if item.get_closest_marker("xdist_group") else "",
-           "start": t0, "end": _time.time(), "cpu": _time.process_time() - c0}
+           "start": t0, "end": _time.time(), "cpu": _time.process_time() - c0,
+           "child_cpu": max(0.0, k1 - k0),
+           "child_cpu_by": {k: round(v - b0.get(k, 0.0), 3) for k, v in b1.items() if abs(v - b0.get(k, 0.0)) > 0.005}}
     with open(path, "a") as f:
         f.write(_json.dumps(row) + "\n")
