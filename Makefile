@@ -10,7 +10,10 @@ BIN := $(VENV)/bin
 # Three on two cores: many service tests wait (restarts, grace periods, a browser), and a third
 # worker fills those waits (quiet 2-core machine: two workers kept 1.36 cores busy, three 1.9)
 JOBS ?= 3
-PYTEST := PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -n $(JOBS) --dist loadgroup
+# Bytecode is written (__pycache__, ignored by git) even where PYTHONDONTWRITEBYTECODE is set:
+# without it pytest rewrites the assertions of every test module and plugin at each start, in
+# each worker: collecting took 10.0 CPU-s per worker, 4.7 with the cache (issue 17)
+PYTEST := PATH="$(abspath $(BIN)):$$PATH" PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -q -n $(JOBS) --dist loadgroup
 
 .PHONY: run test test-fast install install-test clean
 
