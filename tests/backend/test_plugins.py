@@ -200,6 +200,7 @@ def _cli(args, env_extra, cwd):
                           env=env, cwd=cwd, timeout=120)
 
 
+@pytest.mark.slow  # five CLI subprocesses: 3.2 CPU-s of the fast tier (issue 17)
 def test_trackvib_metrics_lists_a_plugin_from_the_setting_or_an_entry_point(tmp_path):
     py = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
     r = _cli(["metrics", KIND], {"PYTHONPATH": py}, tmp_path)

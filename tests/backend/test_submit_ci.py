@@ -17,6 +17,11 @@ import pytest
 
 from conftest import ROOT, base_scenario, child_env
 
+#: Every test here runs the CLI in subprocesses (2-3 CPU-s each: the CLI imports the solvers);
+#: the two without a server took 6.9 and 3.2 CPU-s of the fast tier (TRACKVIB_TEST_TIMELINE,
+#: issue 17), so the whole file is in the slow tier, which ``make test`` runs.
+pytestmark = pytest.mark.slow
+
 
 def _cli(args, env, timeout=120):
     return subprocess.run([sys.executable, "-m", "backend.cli", *args], cwd=ROOT, env=env,
@@ -34,7 +39,6 @@ def test_usage_errors_exit_2_before_anything_is_sent(tmp_path):
         assert r.returncode == 2 and text in r.stderr and "Traceback" not in r.stderr, (argv, r.stderr)
 
 
-@pytest.mark.slow
 def test_readme_ci_flow_with_keys_reports_and_timeout(server_factory, tmp_path):
     data = tmp_path / "data"
     env = child_env(TRACKVIB_DATA_DIR=data)
