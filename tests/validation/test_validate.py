@@ -50,7 +50,7 @@ def _param(c: Case):
 
 def test_every_issue_case_is_registered():
     assert ISSUE_CASES <= set(CASES)
-    assert set(DETAILS) <= set(CASES)
+    assert set(DETAILS) <= set(CASES) and set(RESULTS) <= set(CASES)
 
 
 REFERENCES = (Path(__file__).resolve().parents[2] / "docs" / "references.md").read_text(encoding="utf-8").splitlines()
@@ -103,6 +103,14 @@ DETAILS = {
     "turnout-passage-vs-impact": lambda d: d["landing x passage [m]"] == pytest.approx(d["landing x impact model [m]"], rel=0.03),
 }
 
+#: what some cases' results must show beyond passing (same run)
+RESULTS = {
+    # the control of the mutation tests of tests/solvers/test_ground.py (each mutation must fail
+    # this case by > 1e-2): unmutated it passes by far. Was a second run of the case there
+    # (test_the_independent_layered_case_passes_unmutated, 3.7 CPU-s of the fast tier, issue 17)
+    "layered-damped-propagator": lambda r: r["status"] == "pass" and r["error"] < 1e-8,
+}
+
 
 @pytest.mark.parametrize("case_id", [_param(c) for c in CASES.values()])
 def test_case_passes(case_id):
@@ -112,6 +120,8 @@ def test_case_passes(case_id):
     assert r["ok"], (r["id"], r["status"], r.get("exception"), r["error"], r["tolerance"])
     if case_id in DETAILS:
         assert DETAILS[case_id](r["details"]), (case_id, r["details"])
+    if case_id in RESULTS:
+        assert RESULTS[case_id](r), r
     if r["status"] == "known-discrepancy":   # it failed its tolerance: the explanation must say by how much
         assert r["known_discrepancy"] and re.search(r"\d", r["known_discrepancy"]), r["id"]
 
