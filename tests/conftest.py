@@ -10,7 +10,7 @@ tests see the same load as in a serial run:
 * ``app_env``: the in-process app on a LocalCluster (test_api, test_uploads, ...);
 * ``dask_cluster``: the real scheduler/worker processes, PostgreSQL API (test_client,
   test_faults, test_lifecycle);
-* the browser tests (one service, one chromium).
+* the browser tests, in two groups (``E2E_B``), each with one service and one chromium.
 
 A file whose tests share no module fixture and each run long (a whole diagnosis) sets
 ``XDIST_PER_TEST = True``: each of its tests is a group of its own, so the file's tests spread over
@@ -38,6 +38,15 @@ import pytest
 
 _SHARED = ("app_env", "dask_cluster")
 
+#: The browser tests run in two groups, each on its own worker with its own service and chromium
+#: (session fixtures are per worker; on one worker both groups share them). One group was the
+#: suite's critical path: 680 s on one worker in a quiet 3-worker run, longer than the suite's
+#: 10-minute goal. The files are split by their measured wall time (TRACKVIB_TEST_TIMELINE, load
+#: 10-12, one worker: 380 s and 397 s); the verification table, the longest background job, is
+#: computed by the service of the group holding test_dashboard.py.
+E2E_B = {"test_compare_ui.py", "test_hammer_upload_ui.py", "test_measured_ui.py", "test_rig_ui.py",
+         "test_turnout_ui.py"}
+
 
 def pytest_configure(config):
     if hasattr(config.option, "loadscopereorder"):  # xdist: keep the order set below
@@ -60,7 +69,7 @@ def pytest_collection_modifyitems(config, items):
         group = next((n for n in _SHARED if n in names), None)
         if group is None:
             if path.startswith("tests/e2e/"):
-                group = "e2e"
+                group = "e2e-b" if path.rsplit("/", 1)[-1] in E2E_B else "e2e-a"
             elif getattr(getattr(item, "module", None), "XDIST_PER_TEST", False):
                 group = item.nodeid
             else:
@@ -70,7 +79,7 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         g = _group(item)
         first = getattr(getattr(item, "module", None), "XDIST_FIRST", False)
-        r = -1 if first else 0 if g == "e2e" else 1 if item.get_closest_marker("slow") else 2
+        r = -1 if first else 0 if g.startswith("e2e") else 1 if item.get_closest_marker("slow") else 2
         rank[g] = min(rank.get(g, 2), r)
     items.sort(key=lambda item: rank[_group(item)])   # stable: a group's tests keep their order
 

@@ -95,7 +95,6 @@ def service(tmp_path_factory):
     s = Service(tmp_path_factory.mktemp("trackvib-e2e"))
     try:
         s.wait()
-        s.api("POST", "/validation")  # the verification table computes meanwhile (test_verification_table_page)
         yield s
     finally:
         s.stop()

@@ -82,6 +82,15 @@ def groups_of(service, job_id: str) -> set[str]:
 
 
 # ------------------------------------------------------------------ tests
+@pytest.fixture(scope="module", autouse=True)
+def verification_table(service):
+    """The verification table (every case, minutes of one worker) computes while this file's
+    tests run, for test_verification_table_page. Started here rather than with the service: the
+    browser tests run in two xdist groups with a service each (tests/conftest.py), and only the
+    one holding this file needs the table."""
+    service.api("POST", "/validation")
+
+
 def test_service_serves_plotly(service):
     """The dashboard needs plotly.js from the service itself (no CDN): the installed
     plotly package's plotly.min.js at /vendor/plotly.min.js (or /static/vendor/...)."""
