@@ -28,6 +28,7 @@ def _app(tmp_path, **kw):
     return create_app(s), s
 
 
+@pytest.mark.slow  # an app with its own LocalCluster: 10.5 CPU-s of the fast tier (issue 17)
 def test_workers_import_the_analyses_before_they_take_a_job_also_after_a_restart(tmp_path):
     """Was: a worker imported the solvers at its first job, so the first job of a fresh cluster and
     the first one on a worker restarted after a cancel waited for the imports (a long poll of a
@@ -55,6 +56,7 @@ def test_workers_import_the_analyses_before_they_take_a_job_also_after_a_restart
         assert time.monotonic() - t0 < 10, r
 
 
+@pytest.mark.slow  # an app with its own LocalCluster: 5.9 CPU-s of the fast tier (issue 17)
 def test_a_worker_on_another_database_fails_the_job_naming_the_setting(tmp_path, monkeypatch):
     """Was: the worker's claim found no job (or no job table) in its own database, the task
     raised, and the engine re-queued the job; no start had counted against the attempt limit,
