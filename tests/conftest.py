@@ -22,7 +22,7 @@ which put one-test groups of 5-15 min (the README diagnosis, a CLI diagnosis, se
 last, so one worker ran them alone at the end. Instead the long groups go first (longest
 processing time first): a module that sets ``XDIST_FIRST = True`` (the single longest tests: the
 README diagnosis at 6.9/8.3 m/s, 465 s at load 10, was collected late and ran alone at the end),
-then the browser group, then every group holding a ``slow`` test, then the
+then the two browser groups, then every group holding a ``slow`` test, then the
 rest, each in collection order (``pytest_configure`` turns xdist's reorder off; the tests of a
 group keep their order).
 
