@@ -1,6 +1,7 @@
 """REST API on an in-process app with a real embedded LocalCluster (2 worker processes)."""
 from __future__ import annotations
 
+import datetime
 import json
 import time
 
@@ -206,11 +207,20 @@ def test_task_arguments_carry_no_database_url(c, A, app_env):
 
 
 def test_long_poll_returns_when_done(c, A):
+    """The long poll ends when the job ends, not when its wait runs out. Measured from the
+    job's own end (finished_at), so a loaded machine's slow worker start does not count: the
+    poll may return at most 3 s after the end (its fallback re-read is 1 s) and before its
+    20 s wait is over."""
     j = submit(c, A, steps=10, dt=0.05)
     t0 = time.monotonic()
     r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 20}, headers=A).json()
+    returned = datetime.datetime.now(datetime.timezone.utc)
     dt = time.monotonic() - t0
-    assert r["state"] == "succeeded" and dt < 10, (dt, r)
+    assert r["state"] == "succeeded" and dt < 19, (dt, r)
+    end = datetime.datetime.fromisoformat(r["finished_at"].replace("Z", "+00:00"))
+    if end.tzinfo is None:
+        end = end.replace(tzinfo=datetime.timezone.utc)
+    assert (returned - end).total_seconds() < 3, (returned, r["finished_at"])
     t0 = time.monotonic()
     c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 20}, headers=A)
     assert time.monotonic() - t0 < 1  # already over: no waiting
