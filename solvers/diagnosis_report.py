@@ -97,6 +97,7 @@ class Finding(_ReportModel):
     metric: MisfitKind = Field(..., description="The cause's primary misfit, on which gain_pct is measured: time [-], spectrum, envelope or impact [dB] [-]")
     parameters: dict[str, ParameterValue] = Field(default_factory=dict, description="Fitted parameters, name → value; the name's suffix gives the unit (length_m [m], frequency_hz [Hz], true_speed_m_s [m/s]; factors, ratios and indices dimensionless); empty when the fit failed [unit of each name]")
     nuisance: str = Field("", description="What is refitted per passage on the validation data (e.g. a flat's angular position) [-]")
+    channel_location: Optional[Literal["sleeper", "rail"]] = Field(None, description="The one channel the fitted effect acts on, by its sensor's location (a sensor-mount resonance); null: every channel [-]")
     failed: bool = Field(False, description="True when the candidate's fit failed numerically (reported, not raised; the other candidates go on) [-]")
     failure: str = Field("", description="Why the fit failed: exception type and message [-]")
     claimed: bool = Field(..., description="True when the cause is claimed: its validated gain reaches min_gain_pct and its effect test passes [-]")

@@ -91,6 +91,16 @@ class Ctx:
     partner: "Ctx | None" = None   # the other data set: its roughness spectrum shapes this one's
 
 
+def channel_pair(recs):
+    """(index of the sleeper record, index of the rail record) among ``recs`` (the first of
+    each location), or None when the records lack one of the two: the pair whose transfer
+    does not depend on the rail roughness (evidence.transfer_evidence, misfit 'transfer')."""
+    loc = [r.fw.pa.location for r in recs]
+    if "sleeper" in loc and "rail" in loc:
+        return loc.index("sleeper"), loc.index("rail")
+    return None
+
+
 def _bands(f_min, f_max):
     edges = f_min * 2.0 ** (np.arange(0, 60) / 6.0)
     edges = edges[edges <= f_max * 1.0001]
@@ -128,9 +138,10 @@ def _band_levels(x, fs, bands):
     return 10 * np.log10(_band_power(P, f, bands) + 1e-30)
 
 
-def _chain_gain2(f, ext: Extension):
-    """|H(f)|² of the recording chain and resonance factors of ``ext`` (model.chain_response)."""
-    return np.abs(chain_response(f, ext)) ** 2
+def _chain_gain2(f, ext: Extension, location: str | None = None):
+    """|H(f)|² of the recording chain and resonance factors of ``ext`` on a channel at
+    ``location`` (model.chain_response)."""
+    return np.abs(chain_response(f, ext, location)) ** 2
 
 
 def _measured_levels(r, ctx):
@@ -151,7 +162,7 @@ def _model_levels(r, ctx, ext: Extension):
         r.cache[key] = _periodogram(sim_bp[ctx.i0:ctx.i1], r.fs)
     f, P = r.cache[key]
     if ext.sensor_fc is not None or ext.resonance is not None:
-        P = P * _chain_gain2(f, ext)
+        P = P * _chain_gain2(f, ext, r.fw.pa.location)
     return 10 * np.log10(_band_power(P, f, r.bands) + 1e-30)
 
 
@@ -207,7 +218,7 @@ def _band_terms(r, ctx, ext: Extension):
     Pd = 10 ** (_model_levels(r, ctx, ext) / 10)
     f, Pw = _white_power(r, ctx, ext)
     if ext.sensor_fc is not None or ext.resonance is not None:
-        Pw = Pw * _chain_gain2(f, ext)
+        Pw = Pw * _chain_gain2(f, ext, r.fw.pa.location)
     return Pm, Pd, _band_power(Pw, f, r.bands) + 1e-300
 
 
@@ -446,6 +457,26 @@ def misfit_vectors(ctx: Ctx, ext: Extension, kind: str):
             rho = 2 * c * c * (np.sqrt(1 + (d / c) ** 2) - 1)
             out.append(np.sign(d) * np.sqrt(rho) / math.sqrt(d.size))
         return np.concatenate(out) / math.sqrt(len(ctx.recs))
+    if kind == "transfer":
+        pair = channel_pair(ctx.recs)
+        if pair is None:
+            raise ValueError("misfit 'transfer' needs a sleeper and a rail channel; the records have "
+                             f"{[r.fw.pa.location for r in ctx.recs]}")
+        rf = fit_roughness(ctx, ext)
+        i, j = pair
+        # the log-ratio of the two channels' band levels against the model's: the roughness
+        # (the same rail under the same wheels) cancels; a band either channel leaves out
+        # (a sleeper-passing line) is left out, and the mean (a channel's sensitivity) removed
+        nb = [r.bands[0].size for r in ctx.recs]
+        off = np.concatenate([[0], np.cumsum(nb)])
+        out_i = rf["left_out"][off[i]:off[i + 1]]
+        out_j = rf["left_out"][off[j]:off[j + 1]]
+        d = rf["resid"][i] - rf["resid"][j]
+        keep = ~(out_i | out_j)
+        d = np.where(keep, d - float(np.mean(d[keep])) if keep.any() else d, 0.0)
+        c = SPECTRUM_HUBER_DB
+        rho = 2 * c * c * (np.sqrt(1 + (d / c) ** 2) - 1)
+        return np.sign(d) * np.sqrt(rho) / math.sqrt(d.size)
     parts = []
     for r in ctx.recs:
         w = slice(ctx.i0, ctx.i1)
@@ -456,7 +487,9 @@ def misfit_vectors(ctx: Ctx, ext: Extension, kind: str):
 
 
 def misfit(ctx: Ctx, ext: Extension, kind: str) -> float:
-    """'time': RMSD of paper 000 eq 24 [-]; 'spectrum': RMS band-level difference [dB].
+    """'time': RMSD of paper 000 eq 24 [-]; 'spectrum': RMS band-level difference [dB];
+    'transfer': RMS difference of the sleeper/rail band-level ratio, measured against modelled,
+    after the same roughness fit, its mean removed [dB] (needs the two channels).
 
     The spectral misfit compares the 1/6-octave band levels after the random roughness's
     spectrum has been fitted to them (:func:`fit_roughness`): what is left is what a smooth

@@ -144,7 +144,8 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
         if other.name != cause:
             e_cal = other.retune(cal, e_cal)
             e_val = other.retune(val, e_val)
-    row = {"cause": cause, "metric": kind, "parameters": fit.parameters, "nuisance": fit.nuisance}
+    row = {"cause": cause, "metric": kind, "parameters": fit.parameters, "nuisance": fit.nuisance,
+           "channel_location": fit.channel}
     kinds = ("time", "spectrum") + ((kind,) if kind in ("envelope", "impact") else ())
     for lab, ctx, e, b in (("calibration", cal, e_cal, base), ("validation", val, e_val, base_val)):
         for k in kinds:
@@ -275,7 +276,8 @@ def extended_scenario(nominal: Scenario, accepted: list[dict]) -> Scenario:
     ch: dict = {}
     notes = []
     for row in accepted:
-        c, n = get(row["cause"]).scenario_changes(nominal, row["parameters"])
+        c, n = get(row["cause"]).scenario_changes(nominal, row["parameters"], **(
+            {"channel": row["channel_location"]} if row.get("channel_location") else {}))
         ch.update(c)
         notes += n
     if notes:

@@ -1,19 +1,21 @@
 """Evidence: what the residual of the model under test shows, per cause of the catalogue.
 
 :func:`observe` computes what several causes read (the residual impulses and their travel,
-the measured/model spectra of every passage, their peaks, the track-resonance peaks);
+the measured/model spectra of every passage, their peaks, the track-resonance peaks, the
+sleeper/rail transfer against the model's);
 :func:`evidence` hands those to every cause's :meth:`~solvers.diagnosis.causes.base.Cause.evidence`
 and returns the numbers per cause with the arrays the result shows.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy import signal
 
 from solvers.diagnosis.causes import REGISTRY
-from solvers.diagnosis.context import Ctx, impulses, sosfiltfilt
+from solvers.diagnosis.context import Ctx, _band_power, _chain_gain2, _white_power, channel_pair, impulses, sosfiltfilt
 from solvers.diagnosis.model import Extension
 
 
@@ -39,6 +41,7 @@ class Observations:
     moving: bool             # the passages' speeds differ by more than 10 %
     dsm: np.ndarray          # mean over passages of the median-smoothed difference [dB]
     fpk: list                # per passage: (measured, model) peak frequency 30–400 Hz [Hz]
+    transfer: dict | None = field(default=None)   # transfer_peak of the channel pair (None: one channel)
 
 
 def observe(cal: Ctx, val: Ctx, ext: Extension, per_passage):
@@ -81,9 +84,142 @@ def observe(cal: Ctx, val: Ctx, ext: Extension, per_passage):
         sm = signal.medfilt(10 * np.log10(Pm + 1e-30), 9)
         ss = signal.medfilt(10 * np.log10(Ps + 1e-30), 9)
         fpk.append((float(ff[m][np.argmax(sm[m])]), float(ff[m][np.argmax(ss[m])])))
+    tr = transfer_evidence(per_passage, ext)
+    if tr is not None:
+        # the arrays stay out of the result (its evidence arrays share the spectrum's axis)
+        tr.pop("f"), tr.pop("d_db")
     obs = Observations(cal, val, ext, per_passage, r0, fs, pa, p, t, v, ti, travel, diffs, f, peaks,
-                       bool(moving), dsm, fpk)
+                       bool(moving), dsm, fpk, tr)
     return obs, arrays
+
+
+# --------------------------------------------------------------------------- channel transfer
+#: Channel transfer (docs/diagnosis.md "Channel transfer"): the Welch resolution aimed at [Hz]
+#: (a mount of ζ = 0.02 at 150 Hz has a half-power width of 2ζf = 6 Hz), the coherence below
+#: which a bin says nothing about the transfer (γ² = 0.5: the H1 estimate's random error is
+#: √((1 − γ²)/(2γ² n_d)) ≈ 0.1 of |H| with n_d ≈ 50 averages), and the half-width of the local
+#: baseline the peak's excess is measured from [octaves]: wider than a mount's peak (a factor
+#: 1 ± ζ), narrower than the broad changes a stiffness, damping or void make to the transfer.
+TRANSFER_DF_HZ = 5.0
+TRANSFER_MIN_COHERENCE = 0.5
+TRANSFER_BASELINE_OCT = 0.5
+
+
+def measured_transfer(num, den, fs, nperseg=None):
+    """(f [Hz], 20 log10 |H1| [dB], γ² [-]) of channel ``num`` over channel ``den``: the H1
+    estimate S_den,num / S_den,den (Welch, Hann, 50 % overlap; Bendat & Piersol, Random Data,
+    4th ed., §9.2), unbiased by noise on ``num``. Both channels see the same rail roughness
+    under the same wheels, so the roughness's unknown spectrum cancels in H."""
+    if nperseg is None:
+        nperseg = int(2 ** round(math.log2(fs / TRANSFER_DF_HZ)))
+    nperseg = min(nperseg, len(den))
+    f, Pdd = signal.welch(den, fs, nperseg=nperseg)
+    _, Pnn = signal.welch(num, fs, nperseg=nperseg)
+    _, Pdn = signal.csd(den, num, fs, nperseg=nperseg)
+    coh = np.abs(Pdn) ** 2 / np.maximum(Pdd * Pnn, 1e-300)
+    return f, 20 * np.log10(np.abs(Pdn) / np.maximum(Pdd, 1e-300) + 1e-30), coh
+
+
+def transfer_peak(f, d_db, coh, f_lo, f_hi, names=("sleeper", "rail"), f_band=None):
+    """The narrow peak fixed in frequency of a residual channel transfer, and its channel.
+
+    ``d_db``: per passage, 20 log10 of the measured |H| of channel names[0] over names[1]
+    minus the model's [dB] on the frequencies ``f``; ``coh``: per passage, the coherence. A
+    resonance on channel names[0] (a sensor mount: base-excited SDOF) is a peak of d (then a
+    dip above √2 f_r), one on names[1] a peak of −d. Per sign: d smoothed over 3 bins, its
+    excess over the median of the coherent bins within ±TRANSFER_BASELINE_OCT octave (the
+    local baseline: broad changes of the transfer — stiffness, damping, a void — are not a
+    peak), the *smaller* excess of the passages at each frequency (a mount's peak stays at one
+    frequency at every speed; a feature of the excitation moves), its maximum over
+    [f_lo, f_hi] refined by a parabola through the three bins around it.
+
+    Returns {'channel', 'frequency_hz', 'excess_db' (the smaller of the passages'),
+    'excess_db_per_passage', 'dip_above_db' (mean excess over [1.5, 2] × the peak frequency,
+    per passage: < 0 for a base-excited mount)}; frequency None where no bin is coherent.
+    ``f_band``: (lo, hi) of the bins the baseline may use (default: f_lo/√2 … f_hi·√2).
+    """
+    f = np.asarray(f, float)
+    bl, bh = f_band if f_band is not None else (f_lo / math.sqrt(2), f_hi * math.sqrt(2))
+    best = None
+    for sign, ch in ((1.0, names[0]), (-1.0, names[1])):
+        ex, sm = [], []
+        for d, c in zip(d_db, coh):
+            dd = np.convolve(sign * np.asarray(d, float), np.ones(3) / 3, mode="same")
+            ok = (np.asarray(c) >= TRANSFER_MIN_COHERENCE) & (f >= bl) & (f <= bh)
+            e = np.full(f.size, -np.inf)
+            for k in np.flatnonzero(ok & (f >= f_lo) & (f <= f_hi)):
+                w = ok & (f >= f[k] * 2 ** -TRANSFER_BASELINE_OCT) & (f <= f[k] * 2 ** TRANSFER_BASELINE_OCT)
+                e[k] = dd[k] - float(np.median(dd[w]))
+            ex.append(e)
+            sm.append(dd)
+        common = np.min(ex, axis=0)
+        if not np.isfinite(common).any():
+            continue
+        k = int(np.argmax(common))
+        fk = float(f[k])
+        if 0 < k < f.size - 1 and np.isfinite(common[k - 1]) and np.isfinite(common[k + 1]):
+            y0, y1, y2 = common[k - 1], common[k], common[k + 1]
+            den = y0 - 2 * y1 + y2
+            if den < 0:
+                fk += float(np.clip(0.5 * (y0 - y2) / den, -0.5, 0.5)) * float(f[1] - f[0])
+        dip = []
+        for e, dd in zip(ex, sm):
+            m = (f >= 1.5 * fk) & (f <= 2.0 * fk) & np.isfinite(e)
+            dip.append(float(np.mean(dd[m]) - (dd[k] - e[k])) if m.any() else None)
+        cand = {"channel": ch, "frequency_hz": fk, "excess_db": float(common[k]),
+                "excess_db_per_passage": [float(e[k]) for e in ex], "dip_above_db": dip}
+        if best is None or cand["excess_db"] > best["excess_db"]:
+            best = cand
+    if best is None:
+        return {"channel": None, "frequency_hz": None, "excess_db": 0.0, "excess_db_per_passage": [],
+                "dip_above_db": []}
+    return best
+
+
+#: Lowest frequency at which a resonance the model lacks is searched [Hz] (component
+#: resonances — fastening, baseplate, sensor mount — lie above; below, the track's own modes,
+#: which the model has, and the stiffness and damping causes act).
+RESONANCE_MIN_HZ = 80.0
+
+
+def resonance_search_band(bands):
+    """[lo, hi] of a resonance's frequency [Hz]: a third of an octave inside the compared
+    bands (a peak at their edge is a level) and above RESONANCE_MIN_HZ."""
+    f_lo, f_hi = bands[0][0], bands[1][-1]
+    r_lo = max(f_lo * 2 ** (1 / 3), RESONANCE_MIN_HZ)
+    return r_lo, max(f_hi * 2 ** (-1 / 3), 1.5 * r_lo)
+
+
+def transfer_evidence(per_passage, ext: Extension):
+    """The sleeper/rail transfer of every passage against the model's (``ext``, its chain and
+    resonance factors per channel), and its narrow peak (:func:`transfer_peak`); None when the
+    passages have no sleeper and rail channel pair.
+
+    The model's |H|² is the ratio of the two channels' expected powers under one white
+    roughness (context._white_power, averaged into the Welch bins) times their chain factors:
+    the transfer of the surrogate, which depends on the track, not on the roughness."""
+    d_all, coh_all, f = [], [], None
+    for recs, vv, tf in per_passage:
+        pair = channel_pair(recs)
+        if pair is None:
+            return None
+        rs, rr = recs[pair[0]], recs[pair[1]]
+        f, d_meas, coh = measured_transfer(rs.meas_bp, rr.meas_bp, rs.fs)
+        ctx = Ctx(recs, 0, rs.fw.pa.n, vv, tf, "transfer")
+        df = float(f[1] - f[0])
+        bins = (np.maximum(f - df / 2, 0.0), f + df / 2)
+        pm = []
+        for r in (rs, rr):
+            fw_, Pw = _white_power(r, ctx, ext)
+            pm.append(_band_power(Pw * _chain_gain2(fw_, ext, r.fw.pa.location), fw_, bins))
+        d_model = 10 * np.log10((pm[0] + 1e-300) / (pm[1] + 1e-300))
+        d_all.append(d_meas - d_model)
+        coh_all.append(coh)
+    bands = per_passage[0][0][0].bands
+    r_lo, r_hi = resonance_search_band(bands)
+    out = transfer_peak(f, d_all, coh_all, r_lo, r_hi, ("sleeper", "rail"), (bands[0][0], bands[1][-1]))
+    out["f"], out["d_db"] = f, d_all
+    return out
 
 
 def evidence(cal: Ctx, val: Ctx, ext: Extension, per_passage) -> tuple[dict, dict]:
@@ -92,4 +228,4 @@ def evidence(cal: Ctx, val: Ctx, ext: Extension, per_passage) -> tuple[dict, dic
     return {name: c.evidence(obs) for name, c in REGISTRY.items()}, arrays
 
 
-__all__ = ["Observations", "observe", "evidence"]
+__all__ = ["Observations", "observe", "evidence", "measured_transfer", "transfer_peak", "transfer_evidence"]

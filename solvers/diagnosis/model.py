@@ -110,7 +110,11 @@ class Extension:
     ballast_factor : multiplier on the ballast stiffness [-] — ``foundation_stiffness``.
     damping_factor : multiplier on pad and ballast damping [-] — ``layer_damping``.
     sensor_fc, sensor_order : Butterworth low-pass of the recording chain [Hz], [-] — ``sensor_bandwidth``.
-    resonance : (f_r [Hz], ζ [-], g [-]): transfer × (1 + g ω²/(ω_r² − ω² + 2iζω_rω)) — ``unmodelled_resonance``.
+    resonance : (f_r [Hz], ζ [-], g [-][, location]): transfer × (1 + g ω²/(ω_r² − ω² + 2iζω_rω))
+        — ``unmodelled_resonance``; g = 1 is a light sensor on a resonant mount (base-excited SDOF:
+        (ω_r² + 2iζω_rω)/(ω_r² − ω² + 2iζω_rω)). With a fourth element, the ``Passage.location``
+        ('sleeper' or 'rail') of the only channel it acts on (a sensor mount is on one channel);
+        without it, every channel (a track-side resonance).
     flats : ((axle, length [m], phase [m]), ...) — ``wheel_flat``; depth ℓ²/(16R), haversine shape.
     joints : ((position [m], depth [m], half-length [m][, spacing [m]]), ...) — ``rail_joint``;
         triangular dip; with a spacing L > 0, a series (jointed track): the same dip at
@@ -130,6 +134,12 @@ class Extension:
     joints: tuple = ()
     corrugation: tuple = ()
     hanging: Optional[tuple] = None
+
+    def __post_init__(self):
+        r = self.resonance
+        if r is not None and (len(r) not in (3, 4) or (len(r) == 4 and r[3] not in RESONANCE_LOCATIONS)):
+            raise ValueError(f"Extension.resonance = {r!r}: (f_r [Hz], zeta [-], g [-]) or with a fourth "
+                             f"element, the channel location, one of {RESONANCE_LOCATIONS}")
 
     def merged(self, other: "Extension") -> "Extension":
         """Combine two extensions (``other`` wins on scalar fields it changes)."""
@@ -572,7 +582,7 @@ class Forward:
             a = _hanging(self.p, ext, g, a_dyn, fs, self.pa.location)
         else:
             a = a_dyn - np.gradient(np.gradient(g["u_qs"], 1 / fs), 1 / fs)
-        return _chain(a, fs, ext)[:self.pa.n]
+        return _chain(a, fs, ext, self.pa.location)[:self.pa.n]
 
 
     # ------------------------------------------------------------------ random roughness
@@ -643,7 +653,7 @@ class Forward:
         if shape is not None:
             G = G * np.interp(g["f_e"], self.f, np.asarray(shape, float))
         a = self._comb_response(g, G)
-        return _chain(a, self.pa.fs, ext)[:self.pa.n]
+        return _chain(a, self.pa.fs, ext, self.pa.location)[:self.pa.n]
 
 #: Margin of a band's window beyond the band's own bins, as a multiple of the bandwidth
 #: v|λ_b|/(2π) [Hz] of its spatial factor W_b(t) = N(v t, ω_b): N is the beam's Green's
@@ -895,11 +905,25 @@ def _contact_kernel(ush, vsh, kern, kernv, gap, kb, cb, start):
     return F
 
 
-def chain_response(f, ext: Extension) -> np.ndarray:
-    """Complex factor of the recording chain and the unmodelled resonance of ``ext`` at f [Hz]."""
+#: Channel locations a resonance can be put on (``Extension.resonance[3]``; ``Passage.location``).
+RESONANCE_LOCATIONS = ("sleeper", "rail")
+
+
+def resonance_acts_on(ext: Extension, location: str | None) -> bool:
+    """Whether ``ext.resonance`` acts on a channel at ``location`` ('sleeper'/'rail'; None: a
+    caller that does not know its channel, which gets every resonance)."""
+    if ext.resonance is None:
+        return False
+    at = ext.resonance[3] if len(ext.resonance) > 3 else None
+    return at is None or location is None or at == location
+
+
+def chain_response(f, ext: Extension, location: str | None = None) -> np.ndarray:
+    """Complex factor of the recording chain and the unmodelled resonance of ``ext`` at f [Hz]
+    on a channel at ``location`` (a resonance with a location acts on that channel only)."""
     H = np.ones(np.size(f), complex)
-    if ext.resonance is not None:
-        fr, zeta, g = ext.resonance
+    if resonance_acts_on(ext, location):
+        fr, zeta, g = ext.resonance[:3]
         w, wr = 2 * np.pi * f, 2 * np.pi * fr
         H *= 1 + g * w ** 2 / (wr ** 2 - w ** 2 + 2j * zeta * wr * w)
     if ext.sensor_fc is not None:
@@ -909,13 +933,13 @@ def chain_response(f, ext: Extension) -> np.ndarray:
     return H
 
 
-def _chain(a, fs, ext: Extension):
+def _chain(a, fs, ext: Extension, location: str | None = None):
     """Recording-chain and unmodelled-resonance factors applied in the frequency domain."""
-    if ext.sensor_fc is None and ext.resonance is None:
+    if ext.sensor_fc is None and not resonance_acts_on(ext, location):
         return a
     n = a.size
     f = np.fft.rfftfreq(n, 1 / fs)
-    return np.fft.irfft(np.fft.rfft(a) * chain_response(f, ext), n)
+    return np.fft.irfft(np.fft.rfft(a) * chain_response(f, ext, location), n)
 
 
 def with_speed(pa: Passage, speed: float) -> Passage:

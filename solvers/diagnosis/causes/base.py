@@ -34,6 +34,7 @@ class Fit:
     ext: Extension                 # the extension alone (to merge onto the base)
     parameters: dict
     nuisance: str = ""             # what is refitted on the validation data
+    channel: str | None = None     # the one channel location the extension acts on (None: every channel)
 
 
 class Cause:
@@ -82,8 +83,9 @@ class Cause:
         """(θ0, θ ↦ Extension, steps, misfit kind, θ ↦ {reported parameter: value}), or None."""
         return None
 
-    def scenario_changes(self, nominal, P: dict) -> tuple[dict, list[str]]:
-        """(changes for solvers.config.with_changes, notes for the description)."""
+    def scenario_changes(self, nominal, P: dict, channel: str | None = None) -> tuple[dict, list[str]]:
+        """(changes for solvers.config.with_changes, notes for the description); ``channel``:
+        the finding's channel location, for a cause that acts on one channel (Fit.channel)."""
         return {}, []
 
 
