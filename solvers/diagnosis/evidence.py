@@ -199,7 +199,11 @@ def transfer_evidence(per_passage, ext: Extension):
     roughness (context._white_power, averaged into the Welch bins) times their chain factors:
     the transfer of the surrogate, which depends on the track, not on the roughness."""
     d_all, coh_all, f = [], [], None
-    for recs, vv, tf in per_passage:
+    v0 = per_passage[0][1]
+    for ip, (recs, vv, tf) in enumerate(per_passage):
+        # ``ext`` is the calibration passage's model: another passage's true speed scales with
+        # its reported one, and its first-axle time is its own (as in context.fit_roughness)
+        e_p = ext if ip == 0 else replace(ext, speed=None if ext.speed is None else vv * ext.speed / v0, t_first=None)
         pair = channel_pair(recs)
         if pair is None:
             return None
@@ -210,8 +214,8 @@ def transfer_evidence(per_passage, ext: Extension):
         bins = (np.maximum(f - df / 2, 0.0), f + df / 2)
         pm = []
         for r in (rs, rr):
-            fw_, Pw = _white_power(r, ctx, ext)
-            pm.append(_band_power(Pw * _chain_gain2(fw_, ext, r.fw.pa.location), fw_, bins))
+            fw_, Pw = _white_power(r, ctx, e_p)
+            pm.append(_band_power(Pw * _chain_gain2(fw_, e_p, r.fw.pa.location), fw_, bins))
         d_model = 10 * np.log10((pm[0] + 1e-300) / (pm[1] + 1e-300))
         d_all.append(d_meas - d_model)
         coh_all.append(coh)

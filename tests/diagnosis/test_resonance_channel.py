@@ -146,3 +146,24 @@ def test_the_channel_survives_the_json_round_trip():
     import json
     e = M.Extension(resonance=(300.0, 0.03, 1.0, "sleeper"), ballast_factor=1.2)
     assert _ext_from_json(json.loads(json.dumps(_ext_to_json(e)))) == e
+
+
+def test_the_channel_is_named_in_the_extended_scenario_and_the_report():
+    """The finding's channel_location reaches the extended scenario's description and the
+    strict report model (solvers.diagnosis_report.Finding)."""
+    from solvers.config import Scenario
+    from solvers.diagnosis import core
+    from solvers.diagnosis_report import Finding
+    root = Path(__file__).resolve().parents[2]
+    nominal = Scenario.model_validate_json((root / "examples" / "diagnosis" / "nominal.json").read_text())
+    P = {"frequency_hz": 386.6, "damping_ratio": 0.027, "gain": 1.0, "peak_amplification": 18.5}
+    ext = core.extended_scenario(nominal, [{"cause": "unmodelled_resonance", "parameters": P, "channel_location": "sleeper"}])
+    assert "on the sleeper channel" in ext.description
+    f = Finding.model_validate({"cause": "unmodelled_resonance", "metric": "spectrum", "parameters": P,
+                                "channel_location": "sleeper", "claimed": True, "effect_significant": True,
+                                "gain_pct": 30.0, "min_gain_pct": 10.0})
+    assert f.channel_location == "sleeper"
+    with pytest.raises(ValueError):
+        Finding.model_validate({"cause": "unmodelled_resonance", "metric": "spectrum", "parameters": P,
+                                "channel_location": "ballast", "claimed": True, "effect_significant": True,
+                                "gain_pct": 30.0, "min_gain_pct": 10.0})
