@@ -15,6 +15,7 @@ import numpy as np
 from scipy import signal
 
 from solvers.diagnosis.causes import REGISTRY
+from solvers.diagnosis.causes.unmodelled_resonance import resonance_search_band
 from solvers.diagnosis.context import Ctx, _band_power, _chain_gain2, _white_power, channel_pair, impulses, sosfiltfilt
 from solvers.diagnosis.model import Extension
 
@@ -174,20 +175,6 @@ def transfer_peak(f, d_db, coh, f_lo, f_hi, names=("sleeper", "rail"), f_band=No
         return {"channel": None, "frequency_hz": None, "excess_db": 0.0, "excess_db_per_passage": [],
                 "dip_above_db": []}
     return best
-
-
-#: Lowest frequency at which a resonance the model lacks is searched [Hz] (component
-#: resonances — fastening, baseplate, sensor mount — lie above; below, the track's own modes,
-#: which the model has, and the stiffness and damping causes act).
-RESONANCE_MIN_HZ = 80.0
-
-
-def resonance_search_band(bands):
-    """[lo, hi] of a resonance's frequency [Hz]: a third of an octave inside the compared
-    bands (a peak at their edge is a level) and above RESONANCE_MIN_HZ."""
-    f_lo, f_hi = bands[0][0], bands[1][-1]
-    r_lo = max(f_lo * 2 ** (1 / 3), RESONANCE_MIN_HZ)
-    return r_lo, max(f_hi * 2 ** (-1 / 3), 1.5 * r_lo)
 
 
 def transfer_evidence(per_passage, ext: Extension):

@@ -39,7 +39,9 @@ TRANSFER_DIP_DB = -3.0
 TRANSFER_AGREE = 0.1
 
 
-def _band(bands):
+def resonance_search_band(bands):
+    """[lo, hi] of a resonance's frequency [Hz] for the compared ``bands`` (the fit's bounds and
+    the transfer evidence's search band)."""
     f_lo, f_hi = bands[0][0], bands[1][-1]
     # searched a third of an octave inside the compared band (a peak at its edge is a
     # level) and above RESONANCE_MIN_HZ: below it the track's own modes, which the model
@@ -81,7 +83,7 @@ class UnmodelledResonance(Cause):
 
     def fit(self, ctx: Ctx, base: Extension, ev: dict) -> Fit:
         E = ev["unmodelled_resonance"]
-        r_lo, r_hi = _band(ctx.recs[0].bands)
+        r_lo, r_hi = resonance_search_band(ctx.recs[0].bands)
         lo = np.array([math.log(r_lo), math.log(0.005), -0.95])
         hi = np.array([math.log(r_hi), math.log(0.5), 5.0])
         if E.get("transfer_channel") is not None and channel_pair(ctx.recs) is not None:
