@@ -135,8 +135,9 @@ def transfer_peak(f, d_db, coh, f_lo, f_hi, names=("sleeper", "rail"), f_band=No
     [f_lo, f_hi] refined by a parabola through the three bins around it.
 
     Returns {'channel', 'frequency_hz', 'excess_db' (the smaller of the passages'),
-    'excess_db_per_passage', 'dip_above_db' (mean excess over [1.5, 2] × the peak frequency,
-    per passage: < 0 for a base-excited mount)}; frequency None where no bin is coherent.
+    'excess_db_per_passage', 'dip_above_db' (per passage, the mean of d over the coherent bins
+    of [1.5, 2] × the peak frequency inside ``f_band``, against the peak's baseline: < 0 for a
+    base-excited mount; None where no such bin)}; frequency None where no bin is coherent.
     ``f_band``: (lo, hi) of the bins the baseline may use (default: f_lo/√2 … f_hi·√2).
     """
     f = np.asarray(f, float)
@@ -152,7 +153,7 @@ def transfer_peak(f, d_db, coh, f_lo, f_hi, names=("sleeper", "rail"), f_band=No
                 w = ok & (f >= f[k] * 2 ** -TRANSFER_BASELINE_OCT) & (f <= f[k] * 2 ** TRANSFER_BASELINE_OCT)
                 e[k] = dd[k] - float(np.median(dd[w]))
             ex.append(e)
-            sm.append(dd)
+            sm.append((dd, ok))
         common = np.min(ex, axis=0)
         if not np.isfinite(common).any():
             continue
@@ -164,8 +165,8 @@ def transfer_peak(f, d_db, coh, f_lo, f_hi, names=("sleeper", "rail"), f_band=No
             if den < 0:
                 fk += float(np.clip(0.5 * (y0 - y2) / den, -0.5, 0.5)) * float(f[1] - f[0])
         dip = []
-        for e, dd in zip(ex, sm):
-            m = (f >= 1.5 * fk) & (f <= 2.0 * fk) & np.isfinite(e)
+        for e, (dd, ok) in zip(ex, sm):
+            m = (f >= 1.5 * fk) & (f <= 2.0 * fk) & ok
             dip.append(float(np.mean(dd[m]) - (dd[k] - e[k])) if m.any() else None)
         cand = {"channel": ch, "frequency_hz": fk, "excess_db": float(common[k]),
                 "excess_db_per_passage": [float(e[k]) for e in ex], "dip_above_db": dip}
