@@ -37,11 +37,16 @@ from tests.diagnosis.world2 import generate, seeds  # noqa: E402
 
 FIELDS = ("cause", "gain_pct", "other_gain_pct", "combined_gain_pct", "calibration_gain_pct",
           "effect_significant", "effect_test", "claimed", "failed", "failure", "parameters",
-          "min_gain_pct", "other_view_used")
+          "min_gain_pct", "other_view_used", "claim_basis", "agreement", "agreement_reason",
+          "validation_fit_parameters", "validation_fit_significant", "agreement_seconds")
+
+#: Output folder's name under <cache>/runs/ (``--out`` or TRACKVIB_CALIB_OUT): a helper's run
+#: must not overwrite the lead's (default "calib").
+_OUT = {"name": os.environ.get("TRACKVIB_CALIB_OUT", "calib")}
 
 
 def runs_dir() -> Path:
-    return generate.cache_root() / "runs" / "calib"
+    return generate.cache_root() / "runs" / _OUT["name"]
 
 
 def run_case(case: seeds.Case, timeout: float) -> dict:
@@ -130,6 +135,43 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def agreement_table(rows: list[dict]) -> str:
+    """Per candidate: how often its two independent fits agree where the cause is ABSENT (the
+    spurious agreement rate, among the rows where agreement was tested: effect test passed,
+    validated gain positive but below the threshold) and where it is PRESENT; each tested row
+    with both fits' key parameter, and the claims on either basis."""
+    from solvers.diagnosis.causes import REGISTRY
+    out = [f"Round 0 of {len(rows)} tuning case(s): {', '.join(r['id'] for r in rows)}.", ""]
+    summ = ["| candidate | agreement may claim | absent: tested / agree / claimed on agreement / claimed on gain "
+            "| present: tested / agree / claimed on agreement / claimed on gain |", "|---|---|---|---|---|"]
+    for c in seeds.CATALOGUE:
+        cnt = {"absent": [0, 0, 0, 0], "PRESENT": [0, 0, 0, 0]}
+        lines = []
+        for r in rows:
+            x = next((y for y in r["rows"] if y["cause"] == c and not y.get("failed")), None)
+            if x is None:
+                continue
+            lab = "PRESENT" if c in r["causes"] else "absent"
+            k = cnt[lab]
+            k[3] += x.get("claim_basis") == "gain"
+            if x.get("agreement") is None:
+                if x.get("validation_fit_parameters") == {} and "failed" in (x.get("agreement_reason") or ""):
+                    lines.append(f"  {lab:7s} {r['id']:28s} {x.get('agreement_reason')}")
+                continue
+            k[0] += 1
+            k[1] += bool(x["agreement"])
+            k[2] += x.get("claim_basis") == "agreement"
+            lines.append(f"  {lab:7s} {r['id']:28s} gain {x['gain_pct']:6.1f}/{x['min_gain_pct']:g}  "
+                         f"agree {int(bool(x['agreement']))} sig_val {int(bool(x.get('validation_fit_significant')))} "
+                         f"basis {x.get('claim_basis')}: {x.get('agreement_reason')}")
+        ok = REGISTRY[c].agreement_claims
+        summ.append(f"| {c} | {'yes' if ok else 'no'} | " + " | ".join(" / ".join(map(str, cnt[l])) for l in ("absent", "PRESENT")) + " |")
+        out.append(f"## {c} (agreement may claim: {'yes' if ok else 'no'})")
+        out += lines or ["  (no row where agreement was tested)"]
+        out.append("")
+    return "\n".join(out + summ)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", default="t-", help="case id prefix (default: the tuning set, t-)")
@@ -138,15 +180,25 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--timeout", type=float, default=1800.0)
     ap.add_argument("--markdown", action="store_true", help="print the summary table (docs) instead of the listing")
+    ap.add_argument("--out", default=None, help="output folder's name under <cache>/runs/ (default: $TRACKVIB_CALIB_OUT or 'calib')")
+    ap.add_argument("--cases", default=None, help="comma-separated case ids (e.g. t-none-0,t-wheel_flat-1) instead of --only's prefix")
+    ap.add_argument("--agreement", action="store_true", help="print the agreement table (two independent fits) instead of the listing")
     a = ap.parse_args(argv)
+    if a.out:
+        _OUT["name"] = a.out
+    ids = set(a.cases.split(",")) if a.cases else None
     if a.run:
-        todo = [c for c in seeds.CASES if c.id.startswith(a.only) and not c.id.startswith(("t-combined", "h-combined"))
+        todo = [c for c in seeds.CASES if (c.id in ids if ids else c.id.startswith(a.only))
+                and not c.id.startswith(("t-combined", "h-combined"))
                 and (a.force or not (runs_dir() / f"{c.id}.json").is_file())]
+        if ids and {c.id for c in seeds.CASES} & ids != ids:
+            ap.error(f"--cases: unknown case id(s) {sorted(ids - {c.id for c in seeds.CASES})}")
         # interleave the bands so that a run cut short still covers every cause
         todo.sort(key=lambda c: (int(c.id.rsplit("-", 1)[1]), c.id))
         with ThreadPoolExecutor(max_workers=a.jobs) as ex:
             list(ex.map(lambda c: run_case(c, a.timeout), todo))
-    print(markdown(load(a.only)) if a.markdown else report(load(a.only)))
+    rows = [r for r in load(a.only) if ids is None or r["id"] in ids]
+    print(markdown(rows) if a.markdown else agreement_table(rows) if a.agreement else report(rows))
     return 0
 
 

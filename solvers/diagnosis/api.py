@@ -211,7 +211,13 @@ def _summary(accepted, rep) -> str:
     for r in accepted:
         P = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in r["parameters"].items())
         kb, ka = "validation_" + r["metric"] + "_before", "validation_" + r["metric"] + "_after"
-        parts.append(f"{r['cause']} ({P}): validated {r['metric']} misfit {r[kb]:.3g} -> {r[ka]:.3g}, gain {r['gain_pct']:.1f} %")
+        s = f"{r['cause']} ({P}): validated {r['metric']} misfit {r[kb]:.3g} -> {r[ka]:.3g}, gain {r['gain_pct']:.1f} %"
+        if r.get("claim_basis") == "agreement":
+            s += (f", claimed on the agreement of two independent fits (below its {r['min_gain_pct']:.0f} % "
+                  f"threshold; {r.get('agreement_reason', '')})")
+        else:
+            s += f", claimed on its gain (threshold {r['min_gain_pct']:.0f} %)"
+        parts.append(s)
     return "; ".join(parts)
 
 

@@ -25,7 +25,14 @@ Protocol (docs/diagnosis.md):
    candidate that fixes one view of the data by spoiling the other ranks low); a cause is
    claimed when its gain on its primary misfit reaches ``min_gain_pct``, its combined gain at
    least half of that, and its parameters differ from the nominal by more than their stated
-   effect threshold. Claimed
+   effect threshold ("gain" basis). Below its threshold a candidate is claimed on
+   "agreement" when, fitted again independently on the validation data over the validation
+   model, the two fits agree (the cause's :meth:`~solvers.diagnosis.causes.base.Cause.agree`:
+   the same axle and length, joint position, wavelength, frequency … within their resolution),
+   both fits pass the effect test, its validated gain is positive and the other view is not
+   made worse — for the causes whose agreement is evidence (``Cause.agreement_claims``: not
+   the stiffness and damping factors, whose model-form bias on nominal track agrees with
+   itself). Claimed
    causes are added greedily (up to ``max_causes``) and the search is repeated on the extended
    model. Nothing claimed → ``none``. What remains is reported as the unexplained residual.
 6. Uncertainty of a claimed finding's parameters: Gauss–Newton covariance of its misfit vector
@@ -42,6 +49,7 @@ import numpy as np
 
 from solvers.config import Scenario, with_changes
 from solvers.diagnosis.causes import REGISTRY, Fit, get
+from solvers.diagnosis.causes.base import Resolution
 from solvers.diagnosis.causes.rail_joint import JOINT_AXLE_SHARE  # noqa: F401  (re-exported)
 from solvers.diagnosis.context import WAVEFORM_KNOWN_RMSD, Ctx, make_contexts, misfit, split_data
 from solvers.diagnosis.evidence import evidence
@@ -83,6 +91,48 @@ MAX_OTHER_LOSS_PCT = 20.0
 MAX_WORSE_PCT = 2.0
 
 
+#: Smallest validated gain [%] on the primary misfit with which a candidate may be claimed on
+#: the agreement of its two independent fits: any gain (> 0). The agreement is the evidence
+#: that it is a cause; a gain above zero says that, transferred to data it did not see, it
+#: still brings the model nearer the data. A cause that makes its own primary misfit worse on
+#: the validation data is not claimed whatever its fits agree on.
+AGREEMENT_MIN_GAIN_PCT = 0.0
+
+
+def _validation_evidence(cal: Ctx, val: Ctx, base_val: Extension) -> dict:
+    """The evidence of the validation data over its model (what the cause's fit on it reads):
+    :func:`evidence` with the data sets' roles swapped. Cached on the record per window and
+    model: every candidate of a round refitted there reads the same."""
+    cache = val.recs[0].cache
+    key = ("EVIDENCE_VALIDATION", val.i0, val.i1, repr(base_val))
+    if key not in cache:
+        per = [(val.recs, val.speed, val.t_first)]
+        if cal.recs is not val.recs:
+            per.append((cal.recs, cal.speed, cal.t_first))
+        cache[key] = evidence(val, cal, base_val, per)[0]
+    return cache[key]
+
+
+def _agreement(cause: str, fit: Fit, cal: Ctx, val: Ctx, base_val: Extension, opt) -> dict:
+    """Fit ``cause`` again, independently, on the validation data over ``base_val`` and
+    compare the two fits (:meth:`Cause.agree`). Returns the row's agreement keys; a failure of
+    the second fit is reported as no agreement, with its reason (the candidate stands)."""
+    t0 = time.perf_counter()
+    c = get(cause)
+    try:
+        ev_val = _validation_evidence(cal, val, base_val)
+        fit_b = fit_cause(cause, val, base_val, ev_val)
+        sig_b, _ = c.significant(fit_b, opt, ev_val, val.recs[0].bands, val)
+        ok, why = c.agree(fit, fit_b, Resolution.of(cal, val))
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError, RuntimeError, IndexError) as exc:
+        log.warning("diagnosis candidate %s: validation fit failed: %s", cause, exc)
+        return {"agreement": None, "agreement_reason": f"the fit on the validation data failed: {type(exc).__name__}: {exc}",
+                "validation_fit_parameters": {}, "validation_fit_significant": None,
+                "agreement_seconds": time.perf_counter() - t0}
+    return {"agreement": bool(ok), "agreement_reason": why, "validation_fit_parameters": fit_b.parameters,
+            "validation_fit_significant": bool(sig_b), "agreement_seconds": time.perf_counter() - t0}
+
+
 def candidate_task(inp_json: dict, cause: str, base_json: dict) -> dict:
     """One independent candidate fit (the unit the job engine runs in parallel).
 
@@ -119,6 +169,8 @@ def _evaluate(cause, cal, val, base, ev, opt, base_val=None) -> dict:
                 "effect_significant": False, "effect_test": "fit failed",
                 "gain_pct": None, "other_gain_pct": None, "calibration_gain_pct": None,
                 "combined_gain_pct": None, "min_gain_pct": opt.min_gain_pct.get(cause, 5.0),
+                "claim_basis": None, "agreement": None, "agreement_reason": "fit failed",
+                "validation_fit_parameters": {}, "validation_fit_significant": None,
                 "uncertainty": {}, "uncertainty_statistical": {},
                 "extension": {}, "extension_validation": {}, "model_calibration": _ext_to_json(base),
                 "model_validation": _ext_to_json(base if base_val is None else base_val),
@@ -176,9 +228,26 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
     waveform_known = other != "time" or row["validation_time_before"] < WAVEFORM_KNOWN_RMSD
     combined = row["combined_gain_pct"] if waveform_known else row["gain_pct"]
     row["other_view_used"] = bool(waveform_known)
+    other_ok = not waveform_known or row["other_gain_pct"] >= (-MAX_OTHER_LOSS_PCT if impact else -MAX_WORSE_PCT)
     row["claimed"] = bool(sig and row["gain_pct"] >= row["min_gain_pct"]
-                          and (impact or combined >= 0.5 * row["min_gain_pct"])
-                          and (not waveform_known or row["other_gain_pct"] >= (-MAX_OTHER_LOSS_PCT if impact else -MAX_WORSE_PCT)))
+                          and (impact or combined >= 0.5 * row["min_gain_pct"]) and other_ok)
+    row["claim_basis"] = "gain" if row["claimed"] else None
+    # below the gain threshold: the same cause fitted independently on the validation data.
+    # Tested only where it could change the claim (effect test passed, gain positive but
+    # short of the threshold): it costs a second fit of the candidate
+    if not row["claimed"] and sig and AGREEMENT_MIN_GAIN_PCT < row["gain_pct"] < row["min_gain_pct"]:
+        row.update(_agreement(cause, fit, cal, val, base_val, opt))
+        c = get(cause)
+        if row["agreement"] and row["validation_fit_significant"] and other_ok and c.agreement_claims:
+            row["claimed"], row["claim_basis"] = True, "agreement"
+        elif row["agreement"] and not c.agreement_claims:
+            row["agreement_reason"] += "; " + c.agreement_note
+    else:
+        row.update({"agreement": None, "validation_fit_parameters": {}, "validation_fit_significant": None,
+                    "agreement_reason": ("not tested: claimed on its gain" if row["claimed"] else
+                                         "not tested: effect test failed" if not sig else
+                                         "not tested: validated gain not positive" if row["gain_pct"] <= AGREEMENT_MIN_GAIN_PCT else
+                                         "not tested: gain at its threshold, the claim refused on the other view of the data")})
     # 1-σ parameter uncertainty, only for claimed rows (2p extra misfit evaluations each):
     # the statistical one for every continuous parameter; the reported one without the
     # parameters whose truth-world error is dominated by model-form bias (BIAS_DOMINATED)

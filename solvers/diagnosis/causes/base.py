@@ -7,7 +7,9 @@ the validation data (:meth:`Cause.transfer`, the nuisance parameters), the claim
 own parameters and evidence (:meth:`Cause.significant`), its parametrisation for the
 uncertainty (:meth:`Cause.param_space`), the parameters whose statistical spread is not their
 error (:attr:`Cause.bias_dominated`) and how a finding is written into a scenario
-(:meth:`Cause.scenario_changes`). The orchestrator (:mod:`solvers.diagnosis.core`) knows
+(:meth:`Cause.scenario_changes`), and the agreement test of two independent fits of the cause
+(:meth:`Cause.agree`, with :attr:`Cause.agreement_claims` saying whether agreement may be a
+claim basis). The orchestrator (:mod:`solvers.diagnosis.core`) knows
 causes only through this interface and the registry (:data:`solvers.diagnosis.causes.REGISTRY`).
 
 To add a cause: a module with a :class:`Cause` subclass, registered in ``causes/__init__.py``,
@@ -36,6 +38,40 @@ class Fit:
     nuisance: str = ""             # what is refitted on the validation data
 
 
+@dataclass(frozen=True)
+class Resolution:
+    """What limits how well two independent fits of one cause can agree: the data sets'
+    durations, speeds and sampling rate (the agreement tolerances derive from them)."""
+
+    duration_s: float              # the shorter of the two data sets' windows [s]
+    speeds_m_s: tuple              # the two data sets' reported speeds [m/s]
+    fs: float                      # sampling rate [Hz]
+
+    @classmethod
+    def of(cls, a: Ctx, b: Ctx) -> "Resolution":
+        fs = float(a.recs[0].fs)
+        return cls(min(a.i1 - a.i0, b.i1 - b.i0) / fs, (float(a.speed), float(b.speed)), fs)
+
+
+#: Ratio of two corner or peak frequencies fitted on the 1/6-octave band levels that counts as
+#: the same [-]: half a band (2^(1/12) = 1.059). A peak or a corner is placed by the levels of
+#: the bands it straddles, so two fits of one feature land within half a band of each other;
+#: two features a band apart or more are different features.
+HALF_BAND = 2 ** (1 / 12)
+
+
+def ratio_agree(a: float, b: float, tol: float, what: str) -> tuple[bool, str]:
+    """(same side of 1 and max(a/b, b/a) <= tol, in words): two factors on a nominal value."""
+    if not (a > 0 and b > 0):
+        return False, f"{what}: a non-positive value ({a:.4g}, {b:.4g})"
+    r = max(a / b, b / a)
+    side = (a > 1) == (b > 1)
+    ok = side and r <= tol
+    why = (f"{what} {a:.4g} and {b:.4g}: " + ("" if side else "on either side of the nominal, ")
+           + f"ratio {r:.3f} {'<=' if r <= tol else '>'} {tol:.3f}")
+    return ok, why
+
+
 class Cause:
     """Interface of one cause; the defaults are those of a cause without nuisance parameters."""
 
@@ -47,6 +83,13 @@ class Cause:
     bias_dominated: tuple = ()
     #: which evidence the cause rests on, in words (docs and the result)
     uses: str = ""
+    #: whether two agreeing independent fits (calibration and validation data) may claim the
+    #: cause below its gain threshold (core: the "agreement" claim basis). False where fits on
+    #: data WITHOUT the cause agree with each other too (a consistent model-form bias agrees
+    #: with itself): benchmarks/calibrate_claims.py measures it on world 2's tuning cases
+    agreement_claims: bool = True
+    #: why agreement may or may not be a claim basis for this cause (the calibration's figures)
+    agreement_note: str = ""
 
     @property
     def metric(self) -> str:
@@ -82,6 +125,13 @@ class Cause:
         """(θ0, θ ↦ Extension, steps, misfit kind, θ ↦ {reported parameter: value}), or None."""
         return None
 
+    def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
+        """(agree, reason): whether two fits of this cause made independently on two data sets
+        (calibration, validation) found the same cause — its key parameters equal within their
+        resolution (``res``: the data's duration, speeds, sampling rate). Every cause states
+        its own; the default refuses (no agreement test declared)."""
+        return False, "no agreement test declared for this cause"
+
     def scenario_changes(self, nominal, P: dict) -> tuple[dict, list[str]]:
         """(changes for solvers.config.with_changes, notes for the description)."""
         return {}, []
@@ -109,6 +159,14 @@ class FactorCause(Cause):
 
     def significant(self, fit: Fit, opt, ev: dict | None = None, bands=None, ctx: Ctx | None = None) -> tuple[bool, str]:
         return abs(math.log(fit.parameters[self.param])) > math.log(self.effect), self.effect_rule
+
+    def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
+        """The same side of nominal and a ratio within ``effect``: the effect threshold is the
+        smallest factor the cause tells from 1, so two factors closer than it are one value at
+        the cause's resolution (stiffness 1.15: the track resonance f ∝ √k moves by 7 %, about
+        half a 1/6-octave band, HALF_BAND; damping 1.3: the resonance peak's level, ∝ 1/ζ,
+        by 2.3 dB)."""
+        return ratio_agree(a.parameters[self.param], b.parameters[self.param], self.effect, self.param)
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         return (np.array([math.log(fit.parameters[self.param])]),

@@ -13,12 +13,15 @@ import math
 import numpy as np
 from scipy import optimize
 
-from solvers.diagnosis.causes.base import Cause, Fit, energy_matched_amplitude, inside
+from solvers.diagnosis.causes.base import Cause, Fit, Resolution, energy_matched_amplitude, inside
 from solvers.diagnosis.context import Ctx, misfit, misfit_vectors, sosfiltfilt
 from solvers.diagnosis.model import Extension
 
 #: Longest corrugation wavelength fitted [m] (long-pitch corrugation, Grassie & Kalousek 1993).
 CORRUGATION_MAX_M = 0.3
+#: Smallest relative wavelength difference two independent corrugation fits can resolve [-]:
+#: the half-width of the fit's fine scan on the time record (_refine_corrugation).
+CORRUGATION_SCAN_REL = 0.005
 
 
 class Corrugation(Cause):
@@ -77,6 +80,21 @@ class Corrugation(Cause):
         fc = fit.parameters["frequency_at_speed_hz"]
         return (f_lo * 2 ** (1 / 3) < fc < f_hi * 2 ** (-1 / 3),
                 "its passing frequency a third of an octave inside the compared band")
+
+    def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
+        """The same wavelength within max(2/(f_c·T), CORRUGATION_SCAN_REL): a record of T
+        seconds resolves the passing frequency f_c = v/λ to 1/T (Rayleigh), i.e. λ to
+        1/(f_c·T) relative, per fit — two fits to twice that; and not finer than the half-width
+        of the fit's fine scan (_refine_corrugation: ±0.5 % around the coarse scan's best;
+        a fit in another coarse valley differs by more)."""
+        la, lb = a.parameters["wavelength_m"], b.parameters["wavelength_m"]
+        fc = 0.5 * (a.parameters["frequency_at_speed_hz"] + b.parameters["frequency_at_speed_hz"])
+        tol = CORRUGATION_SCAN_REL
+        if res is not None and res.duration_s > 0 and fc > 0:
+            tol = max(2.0 / (fc * res.duration_s), tol)
+        d = abs(la - lb) / (0.5 * (la + lb))
+        return (d <= tol, f"wavelengths {la * 1e3:.2f} and {lb * 1e3:.2f} mm, {100 * d:.2f} % apart "
+                          f"({'<=' if d <= tol else '>'} {100 * tol:.2f} %)")
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         e = fit.ext

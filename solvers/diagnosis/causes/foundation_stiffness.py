@@ -24,6 +24,10 @@ class FoundationStiffness(FactorCause):
     impact = False
     bias_dominated = ()
     uses = "band levels after the roughness fit (spectral peak of the track resonance; the sleeper/rail ratio)"
+    agreement_claims = False
+    agreement_note = ("not claimed on agreement: on nominal world-2 track the factor fits 0.40–0.86 "
+                      "on every case, alike on both data sets (a model-form bias of the surrogate's "
+                      "track agrees with itself); benchmarks/calibrate_claims.py")
 
     def evidence(self, obs) -> dict:
         fpk, ratio = obs.fpk, float(np.mean([a / b for a, b in obs.fpk]))

@@ -11,7 +11,13 @@ import math
 import numpy as np
 from scipy import signal
 
-from solvers.diagnosis.causes.base import Cause, Fit, minimize_scalar
+from solvers.diagnosis.causes.base import Cause, Fit, Resolution, minimize_scalar
+
+#: Largest ratio of two gaps fitted on independent data that counts as the same void [-]: half
+#: the step of the fit's log grid (13 points over 0.05–4 mm, a factor 80^(1/12) = 1.44 apart;
+#: the gap misfit is many-valued, so the grid picks the valley and the bounded search refines
+#: it): two fits in one valley lie within half a step, 1.44^(1/2) = 1.20.
+GAP_RATIO = 80 ** (1 / 24)
 from solvers.diagnosis.context import Ctx, misfit, sosfiltfilt
 from solvers.diagnosis.model import Extension
 
@@ -48,6 +54,16 @@ class HangingSleeper(Cause):
 
     def significant(self, fit: Fit, opt, ev: dict | None = None, bands=None, ctx: Ctx | None = None) -> tuple[bool, str]:
         return True, ""
+
+    def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
+        """The same sleeper and gaps within GAP_RATIO."""
+        sa, sb = int(a.parameters["sleeper"]), int(b.parameters["sleeper"])
+        if sa != sb:
+            return False, f"different sleepers ({sa} and {sb})"
+        ga, gb = a.parameters["gap_m"], b.parameters["gap_m"]
+        r = max(ga / gb, gb / ga)
+        return r <= GAP_RATIO, (f"sleeper {sa}; gaps {ga * 1e3:.3f} and {gb * 1e3:.3f} mm, ratio {r:.3f} "
+                                f"({'<=' if r <= GAP_RATIO else '>'} {GAP_RATIO:.2f})")
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         P = fit.parameters

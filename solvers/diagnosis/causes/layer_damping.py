@@ -22,6 +22,10 @@ class LayerDamping(FactorCause):
     impact = False
     bias_dominated = ()
     uses = "band levels after the roughness fit (peak height against off-peak levels)"
+    agreement_claims = False
+    agreement_note = ("not claimed on agreement: on nominal world-2 track the factor fits 1.4–1.9 "
+                      "on every case, alike on both data sets (a model-form bias of the surrogate's "
+                      "track agrees with itself); benchmarks/calibrate_claims.py")
 
     def evidence(self, obs) -> dict:
         diffs, fpk = obs.diffs, obs.fpk

@@ -21,7 +21,7 @@ import math
 import numpy as np
 from scipy import optimize
 
-from solvers.diagnosis.causes.base import Cause, Fit, energy_matched_amplitude, inside
+from solvers.diagnosis.causes.base import Cause, Fit, Resolution, energy_matched_amplitude, inside
 from solvers.diagnosis.context import Ctx, misfit, misfit_vectors
 from solvers.diagnosis.model import Extension
 
@@ -326,6 +326,26 @@ class RailJoint(Cause):
                     f"{fit.parameters['spacing_m']:.2f} m)")
             one = one or (bool(e.get("series")) and ss >= JOINT_AXLE_SHARE and len(per) >= 2)
         return one, why
+
+    def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
+        """The same joint position within JOINT_TOL_M (both fits place the joint nearest the
+        sensor) and, for a series, both fits a series with spacings within 2·JOINT_TOL_M (the
+        difference of two positions each known to JOINT_TOL_M)."""
+        Pa, Pb = a.parameters, b.parameters
+        if "position_m" not in Pa or "position_m" not in Pb:
+            return False, "a fit has no joint position"
+        La, Lb = Pa.get("spacing_m"), Pb.get("spacing_m")
+        if bool(La) != bool(Lb):
+            return False, "one fit is a series of joints, the other a single dip"
+        dX = abs(Pa["position_m"] - Pb["position_m"])
+        ok = dX <= JOINT_TOL_M
+        why = (f"positions {Pa['position_m']:.3f} and {Pb['position_m']:.3f} m, "
+               f"{dX:.3f} m apart ({'<=' if ok else '>'} {JOINT_TOL_M:.2f} m)")
+        if La:
+            dL = abs(La - Lb)
+            ok = ok and dL <= 2 * JOINT_TOL_M
+            why += f"; spacings {La:.2f} and {Lb:.2f} m, {dL:.2f} m apart ({'<=' if dL <= 2 * JOINT_TOL_M else '>'} {2 * JOINT_TOL_M:.2f} m)"
+        return ok, why
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         e = fit.ext

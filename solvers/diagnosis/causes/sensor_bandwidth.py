@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from solvers.diagnosis.causes.base import Cause, Fit, minimize_scalar
+from solvers.diagnosis.causes.base import HALF_BAND, Cause, Fit, Resolution, minimize_scalar
 from solvers.diagnosis.context import Ctx, misfit
 from solvers.diagnosis.model import Extension
 
@@ -55,6 +55,15 @@ class SensorBandwidth(Cause):
         lo_fc = 2.0 * bands[0][0] * 1.05 if bands is not None else 0.0
         return (lo_fc < fit.parameters["corner_frequency_hz"] < 0.8 * opt.f_max,
                 "corner below 0.8 f_max and above twice the lowest compared frequency (else it trades against the roughness slope)")
+
+    def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
+        """The same corner within half a 1/6-octave band (HALF_BAND: at the corner the deficit
+        is 3 dB, placed by the bands around it); the order is not compared (it trades against
+        the corner over the bands above it)."""
+        fa, fb = a.parameters["corner_frequency_hz"], b.parameters["corner_frequency_hz"]
+        r = max(fa / fb, fb / fa)
+        return r <= HALF_BAND, (f"corners {fa:.1f} and {fb:.1f} Hz, ratio {r:.3f} "
+                                f"({'<=' if r <= HALF_BAND else '>'} {HALF_BAND:.3f}, half a 1/6-octave band)")
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         P = fit.parameters

@@ -11,9 +11,14 @@ from dataclasses import replace
 
 import numpy as np
 
-from solvers.diagnosis.causes.base import Cause, Fit, minimize_scalar
+from solvers.diagnosis.causes.base import Cause, Fit, Resolution, minimize_scalar
 from solvers.diagnosis.context import WAVEFORM_KNOWN_RMSD, Ctx, envelope, envelope_terms, misfit, sosfiltfilt
 from solvers.diagnosis.model import Extension
+
+#: Largest difference of two speed factors fitted on independent data that counts as the same
+#: [-]: the cause's effect threshold (significant: "speed off by more than 1 %"), the smallest
+#: speed error it tells from none; two factors closer than that are one value at its resolution.
+SPEED_FACTOR_TOL = 0.01
 
 
 class SpeedError(Cause):
@@ -60,6 +65,14 @@ class SpeedError(Cause):
 
     def significant(self, fit: Fit, opt, ev: dict | None = None, bands=None, ctx: Ctx | None = None) -> tuple[bool, str]:
         return abs(fit.parameters["speed_factor"] - 1) > 0.01, "speed off by more than 1 %"
+
+    def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
+        """Speed factors on the same side of 1 and within SPEED_FACTOR_TOL of each other."""
+        fa, fb = a.parameters["speed_factor"], b.parameters["speed_factor"]
+        side = (fa > 1) == (fb > 1)
+        ok = side and abs(fa - fb) <= SPEED_FACTOR_TOL
+        return ok, (f"speed factors {fa:.4f} and {fb:.4f}" + ("" if side else ", on either side of 1")
+                    + f", {abs(fa - fb):.4f} apart ({'<=' if abs(fa - fb) <= SPEED_FACTOR_TOL else '>'} {SPEED_FACTOR_TOL})")
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         P = fit.parameters

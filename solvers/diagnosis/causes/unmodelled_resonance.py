@@ -12,7 +12,7 @@ import math
 import numpy as np
 from scipy import optimize
 
-from solvers.diagnosis.causes.base import Cause, Fit, inside
+from solvers.diagnosis.causes.base import HALF_BAND, Cause, Fit, Resolution, inside
 from solvers.diagnosis.context import Ctx, misfit, misfit_vectors
 from solvers.diagnosis.model import Extension
 
@@ -69,6 +69,14 @@ class UnmodelledResonance(Cause):
         ok = max(f_lo * 2 ** (1 / 3), RESONANCE_MIN_HZ) * 0.999 < P["frequency_hz"] < f_hi * 2 ** (-1 / 3) * 1.001
         return (P["peak_amplification"] > 2.0 and P["damping_ratio"] < 0.1 and ok,
                 "a peak inside the band (1/3 octave from its edges): amplification above 2 (6 dB) and damping ratio below 0.1")
+
+    def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
+        """The same frequency within half a 1/6-octave band (HALF_BAND: the fit places a peak
+        by the levels of the bands it straddles)."""
+        fa, fb = a.parameters["frequency_hz"], b.parameters["frequency_hz"]
+        r = max(fa / fb, fb / fa)
+        return r <= HALF_BAND, (f"frequencies {fa:.1f} and {fb:.1f} Hz, ratio {r:.3f} "
+                                f"({'<=' if r <= HALF_BAND else '>'} {HALF_BAND:.3f}, half a 1/6-octave band)")
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         P = fit.parameters

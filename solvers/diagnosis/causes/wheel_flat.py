@@ -16,7 +16,14 @@ from dataclasses import replace
 import numpy as np
 from scipy import optimize
 
-from solvers.diagnosis.causes.base import Cause, Fit
+from solvers.diagnosis.causes.base import Cause, Fit, Resolution
+
+#: Largest ratio of two flat lengths fitted on independent data that counts as the same flat
+#: [-]. The length is set by the impacts' level (the impact velocity, ∝ L·v/R, makes the
+#: impact's amplitude proportional to L): the level of one impact in a 4 ms window of the band
+#: above 150 Hz has ~7 degrees of freedom (context.impulses), a 1-σ of 4.34·√(2/7) = 2.3 dB in
+#: power, i.e. 10^(2.3/20) = 1.30 in amplitude and so in length.
+FLAT_LENGTH_RATIO = 1.30
 from solvers.diagnosis.context import Ctx, impulses, misfit, misfit_vectors
 from solvers.diagnosis.model import Extension
 
@@ -70,6 +77,18 @@ class WheelFlat(Cause):
         mt, pr = _flat_impulse_match(fit, ctx, ev)
         return (pr > 0 and mt >= max(1, math.ceil(0.5 * pr)),
                 f"a residual impulse at half or more of the fitted flat's impacts near the sensor (found {mt} of {pr})")
+
+    def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
+        """The same axle and lengths within FLAT_LENGTH_RATIO (the phase is a per-run nuisance)."""
+        (ka, La), (kb, Lb) = ((f.parameters.get("axle"), f.parameters.get("length_m", 0.0)) for f in (a, b))
+        if not (La > 0 and Lb > 0):
+            return False, "a fit found no flat (no impulse in its residual)"
+        if int(ka) != int(kb):
+            return False, f"different axles ({int(ka)} and {int(kb)})"
+        r = max(La / Lb, Lb / La)
+        return (r <= FLAT_LENGTH_RATIO,
+                f"same axle {int(ka)}; lengths {La * 1e3:.1f} and {Lb * 1e3:.1f} mm, ratio {r:.3f} "
+                f"{'<=' if r <= FLAT_LENGTH_RATIO else '>'} {FLAT_LENGTH_RATIO:.2f}")
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         e = fit.ext

@@ -1,0 +1,182 @@
+"""Agreement of two independent fits of one cause (issue 10: claim a cause when the fit on the
+calibration data and the fit on the validation data agree, not only on its gain).
+
+Fast: each cause's ``agree`` on synthetic parameter pairs, one pair inside and one outside its
+tolerance, and the tolerances against the resolution arguments they state (the impact level's
+degrees of freedom, the record's Rayleigh resolution, the 1/6-octave bands, the fit's grid).
+Slow: the claim path of the orchestrator in world 1 (tests/diagnosis/truth_world.py): a voided
+sleeper whose validated gain stays below its 25 % threshold is claimed on the agreement of its
+two fits; on the nominal track (the control) nothing is claimed on either basis, and the
+stiffness and damping factors, whose spurious fits agree with each other, never on agreement.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from solvers.diagnosis.causes import REGISTRY
+from solvers.diagnosis.causes.base import HALF_BAND, Cause, Fit, Resolution
+from solvers.diagnosis.causes.corrugation import CORRUGATION_SCAN_REL
+from solvers.diagnosis.causes.hanging_sleeper import GAP_RATIO
+from solvers.diagnosis.causes.rail_joint import JOINT_TOL_M
+from solvers.diagnosis.causes.wheel_flat import FLAT_LENGTH_RATIO
+from solvers.diagnosis.model import Extension
+from solvers.diagnosis_schema import CAUSES
+
+RES = Resolution(duration_s=4.0, speeds_m_s=(18.0, 24.0), fs=2048.0)
+
+
+def _fit(cause, **P):
+    return Fit(cause, Extension(), P)
+
+
+def _flat(axle, L):
+    return _fit("wheel_flat", axle=axle, length_m=L, depth_m=L * L / (16 * 0.46), phase_m=0.4)
+
+
+def _corr(lam, v=18.0):
+    return _fit("corrugation", wavelength_m=lam, amplitude_m=2e-5, frequency_at_speed_hz=v / lam)
+
+
+#: (cause, fit a, fit b, expected agreement, why): each pair a step inside or outside the
+#: tolerance the cause states (the tolerance's reason is in its module)
+PAIRS = [
+    ("wheel_flat", _flat(2, 0.050), _flat(2, 0.060), True, "same axle, lengths 1.20 apart < 1.30"),
+    ("wheel_flat", _flat(2, 0.040), _flat(2, 0.060), False, "same axle, lengths 1.50 apart > 1.30"),
+    ("wheel_flat", _flat(1, 0.050), _flat(2, 0.050), False, "same length on another axle"),
+    ("wheel_flat", _flat(1, 0.0), _flat(1, 0.050), False, "one fit found no flat"),
+    ("rail_joint", _fit("rail_joint", position_m=0.60, depth_m=1e-3, half_length_m=0.3),
+     _fit("rail_joint", position_m=0.68, depth_m=5e-4, half_length_m=0.4), True, "8 cm apart < 12 cm"),
+    ("rail_joint", _fit("rail_joint", position_m=0.60, depth_m=1e-3, half_length_m=0.3),
+     _fit("rail_joint", position_m=0.80, depth_m=1e-3, half_length_m=0.3), False, "20 cm apart > 12 cm"),
+    ("rail_joint", _fit("rail_joint", position_m=0.60, depth_m=1e-3, half_length_m=0.3, spacing_m=18.0),
+     _fit("rail_joint", position_m=0.62, depth_m=1e-3, half_length_m=0.3, spacing_m=18.2), True, "series, spacing 0.2 m < 0.24 m"),
+    ("rail_joint", _fit("rail_joint", position_m=0.60, depth_m=1e-3, half_length_m=0.3, spacing_m=18.0),
+     _fit("rail_joint", position_m=0.62, depth_m=1e-3, half_length_m=0.3, spacing_m=18.5), False, "series, spacing 0.5 m > 0.24 m"),
+    ("rail_joint", _fit("rail_joint", position_m=0.60, depth_m=1e-3, half_length_m=0.3, spacing_m=18.0),
+     _fit("rail_joint", position_m=0.60, depth_m=1e-3, half_length_m=0.3), False, "a series against a single dip"),
+    ("corrugation", _corr(0.0600), _corr(0.0602, v=24.0), True, "0.33 % apart < 0.5 %"),
+    ("corrugation", _corr(0.0600), _corr(0.0630, v=24.0), False, "5 % apart > 0.5 %"),
+    ("unmodelled_resonance", _fit("unmodelled_resonance", frequency_hz=300.0, damping_ratio=0.03, gain=1.0, peak_amplification=17.0),
+     _fit("unmodelled_resonance", frequency_hz=312.0, damping_ratio=0.05, gain=0.5, peak_amplification=6.0), True, "4 % < half a band (5.9 %)"),
+    ("unmodelled_resonance", _fit("unmodelled_resonance", frequency_hz=300.0, damping_ratio=0.03, gain=1.0, peak_amplification=17.0),
+     _fit("unmodelled_resonance", frequency_hz=330.0, damping_ratio=0.03, gain=1.0, peak_amplification=17.0), False, "10 % > half a band"),
+    ("sensor_bandwidth", _fit("sensor_bandwidth", corner_frequency_hz=200.0, order=2),
+     _fit("sensor_bandwidth", corner_frequency_hz=208.0, order=4), True, "4 %, the order not compared"),
+    ("sensor_bandwidth", _fit("sensor_bandwidth", corner_frequency_hz=200.0, order=2),
+     _fit("sensor_bandwidth", corner_frequency_hz=240.0, order=2), False, "20 % > half a band"),
+    ("foundation_stiffness", _fit("foundation_stiffness", ballast_stiffness_factor=0.50),
+     _fit("foundation_stiffness", ballast_stiffness_factor=0.55), True, "ratio 1.10 < 1.15, both below 1"),
+    ("foundation_stiffness", _fit("foundation_stiffness", ballast_stiffness_factor=0.50),
+     _fit("foundation_stiffness", ballast_stiffness_factor=0.62), False, "ratio 1.24 > 1.15"),
+    ("foundation_stiffness", _fit("foundation_stiffness", ballast_stiffness_factor=0.95),
+     _fit("foundation_stiffness", ballast_stiffness_factor=1.05), False, "either side of nominal"),
+    ("layer_damping", _fit("layer_damping", damping_factor=1.6), _fit("layer_damping", damping_factor=1.9), True, "ratio 1.19 < 1.3"),
+    ("layer_damping", _fit("layer_damping", damping_factor=1.6), _fit("layer_damping", damping_factor=2.4), False, "ratio 1.5 > 1.3"),
+    ("hanging_sleeper", _fit("hanging_sleeper", sleeper=0, gap_m=7e-4), _fit("hanging_sleeper", sleeper=0, gap_m=8e-4), True, "ratio 1.14 < 1.20"),
+    ("hanging_sleeper", _fit("hanging_sleeper", sleeper=0, gap_m=5e-4), _fit("hanging_sleeper", sleeper=0, gap_m=8e-4), False, "ratio 1.6 > 1.20"),
+    ("hanging_sleeper", _fit("hanging_sleeper", sleeper=0, gap_m=7e-4), _fit("hanging_sleeper", sleeper=1, gap_m=7e-4), False, "another sleeper"),
+    ("speed_error", _fit("speed_error", speed_factor=1.05, true_speed_m_s=18.9), _fit("speed_error", speed_factor=1.056, true_speed_m_s=25.3), True, "0.6 % apart < 1 %"),
+    ("speed_error", _fit("speed_error", speed_factor=1.05, true_speed_m_s=18.9), _fit("speed_error", speed_factor=1.07, true_speed_m_s=25.7), False, "2 % apart > 1 %"),
+    ("speed_error", _fit("speed_error", speed_factor=1.004, true_speed_m_s=18.1), _fit("speed_error", speed_factor=0.997, true_speed_m_s=23.9), False, "either side of 1"),
+]
+
+
+@pytest.mark.parametrize("cause,a,b,expected,why", PAIRS, ids=[f"{p[0]}-{p[4]}" for p in PAIRS])
+def test_agreement_of_two_fits(cause, a, b, expected, why):
+    ok, reason = REGISTRY[cause].agree(a, b, RES)
+    assert ok is expected, (why, reason)
+    # symmetric: which data set is the calibration one does not matter
+    assert REGISTRY[cause].agree(b, a, RES)[0] is expected, (why, reason)
+    assert reason, "the agreement test states its values and tolerance"
+
+
+def test_every_cause_declares_its_agreement_test():
+    """Every catalogue cause has its own ``agree`` (the base class refuses) and covers both
+    outcomes above."""
+    for c in CAUSES:
+        assert type(REGISTRY[c]).agree is not Cause.agree, c
+        assert {p[3] for p in PAIRS if p[0] == c} == {True, False}, c
+
+
+def test_tolerances_follow_their_stated_resolution():
+    # a flat's impact level in a 4 ms window, ~7 degrees of freedom: 1-sigma 4.34·√(2/7) dB in
+    # power; the amplitude, ∝ length, to 10^(σ/20)
+    assert FLAT_LENGTH_RATIO == pytest.approx(10 ** (4.343 * math.sqrt(2 / 7) / 20), rel=0.01)
+    # half a 1/6-octave band
+    assert HALF_BAND ** 12 == pytest.approx(2.0)
+    # half the step of the gap's 13-point log grid over 0.05-4 mm
+    step = (math.log(4e-3) - math.log(5e-5)) / 12
+    assert math.log(GAP_RATIO) == pytest.approx(step / 2)
+    assert JOINT_TOL_M == 0.12
+
+
+def test_corrugation_tolerance_is_the_record_resolution_when_coarser():
+    """A record of T seconds resolves the passing frequency to 1/T: two fits of a 0.06 m
+    wavelength at 18 m/s (300 Hz) on 0.5 s windows may differ by 2/(300·0.5) = 1.3 %, on 4 s
+    by the scan's 0.5 % only."""
+    a, b = _corr(0.0600), _corr(0.0605)     # 0.83 % apart
+    short = Resolution(duration_s=0.5, speeds_m_s=(18.0, 18.0), fs=2048.0)
+    assert REGISTRY["corrugation"].agree(a, b, short)[0]
+    assert not REGISTRY["corrugation"].agree(a, b, RES)[0]
+    assert 2 / (300 * 4.0) < CORRUGATION_SCAN_REL < 2 / (300 * 0.5)
+
+
+def test_factor_causes_are_not_claimed_on_agreement():
+    """Stiffness and damping fit 0.40–0.86 and 1.4–1.9 on every nominal world-2 case, alike on
+    both data sets: their agreement is a model-form bias agreeing with itself."""
+    assert not REGISTRY["foundation_stiffness"].agreement_claims
+    assert not REGISTRY["layer_damping"].agreement_claims
+    assert {c for c in CAUSES if REGISTRY[c].agreement_claims} == set(CAUSES) - {"foundation_stiffness", "layer_damping"}
+
+
+# --------------------------------------------------------------------------- world 1 (slow)
+sys.path.insert(0, str(Path(__file__).parent))
+
+
+def _diagnose_world1(hidden, causes=None, seed=0):
+    import truth_world as tw
+    from solvers.diagnosis import diagnose
+    scn, passages = tw.make_passages(hidden, speeds=(18.0, 24.0), seed=seed)
+    opts = {"max_causes": 1, **({"causes": causes} if causes else {})}
+    return diagnose(scn, passages, options=opts)
+
+
+@pytest.mark.slow
+def test_a_void_below_its_gain_threshold_is_claimed_on_agreement():
+    """World 1's voided sleeper (test_diagnosis.py's draw, seed PARAM_SEED): its validated
+    spectral gain stays below the 25 % threshold (21.8 % measured before this change), and the
+    void fitted independently on the second passage agrees with the first passage's; claimed on
+    agreement, with both fits' gaps within the test's factor 2.5 of the truth."""
+    import numpy as np
+    from test_diagnosis import PARAM_SEED, draw
+    c = "hanging_sleeper"
+    hidden = draw(c, np.random.default_rng([PARAM_SEED, CAUSES.index(c)]))
+    res = _diagnose_world1(hidden, causes=[c])
+    row = res.info["rounds"][0][0]
+    assert 0 < row["gain_pct"] < row["min_gain_pct"], row["gain_pct"]
+    assert row["agreement"] is True and row["validation_fit_significant"], row["agreement_reason"]
+    assert row["claimed"] and row["claim_basis"] == "agreement", row
+    assert res.info["causes"] == [c], res.info["summary"]
+    assert "agreement of two independent fits" in res.info["summary"]
+    for P in (row["parameters"], row["validation_fit_parameters"]):
+        assert max(P["gap_m"] / hidden.hanging_gap, hidden.hanging_gap / P["gap_m"]) <= 2.5, P
+
+
+@pytest.mark.slow
+def test_the_nominal_track_claims_nothing_on_agreement():
+    """The control (world 1, nominal track, seed 1 as test_control_reports_none): every
+    candidate is fitted; none is claimed, on either basis; a stiffness or damping factor whose
+    two fits agree stays unclaimed (agreement_claims False)."""
+    import truth_world as tw
+    res = _diagnose_world1(tw.Hidden(), seed=1)
+    rows = res.info["rounds"][0]
+    assert not [r["cause"] for r in rows if r["claimed"]], [(r["cause"], r["claim_basis"], r["agreement_reason"]) for r in rows]
+    assert res.info["causes"] == ["none"]
+    for r in rows:
+        assert r["claim_basis"] is None
+        if r["cause"] in ("foundation_stiffness", "layer_damping") and r["agreement"]:
+            assert "not claimed on agreement" in r["agreement_reason"]
