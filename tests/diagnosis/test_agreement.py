@@ -4,10 +4,12 @@ calibration data and the fit on the validation data agree, not only on its gain)
 Fast: each cause's ``agree`` on synthetic parameter pairs, one pair inside and one outside its
 tolerance, and the tolerances against the resolution arguments they state (the impact level's
 degrees of freedom, the record's Rayleigh resolution, the 1/6-octave bands, the fit's grid).
-Slow: the claim path of the orchestrator in world 1 (tests/diagnosis/truth_world.py): a voided
-sleeper whose validated gain stays below its 25 % threshold is claimed on the agreement of its
-two fits; on the nominal track (the control) nothing is claimed on either basis, and the
-stiffness and damping factors, whose spurious fits agree with each other, never on agreement.
+Slow: the claim path of the orchestrator in world 1 (tests/diagnosis/truth_world.py): a flat
+and a corrugation whose gain threshold is out of reach are claimed on the agreement of their
+two fits; on the nominal track (the control), with every threshold out of reach, nothing is.
+(World 1's voided sleeper, 23.5 % against its 25 %, is NOT claimed on agreement: its second
+passage's gap fits 0.16 mm against the first's 0.42 mm, truth 0.41 mm — the gap misfit is
+many-valued, docs/diagnosis.md.)
 """
 from __future__ import annotations
 
@@ -137,45 +139,58 @@ def test_factor_causes_are_not_claimed_on_agreement():
 sys.path.insert(0, str(Path(__file__).parent))
 
 
-def _diagnose_world1(hidden, causes=None, seed=0):
+def _diagnose_world1(hidden, causes=None, seed=0, min_gain=None):
     import truth_world as tw
     from solvers.diagnosis import diagnose
     scn, passages = tw.make_passages(hidden, speeds=(18.0, 24.0), seed=seed)
-    opts = {"max_causes": 1, **({"causes": causes} if causes else {})}
+    opts = {"max_causes": 1, **({"causes": causes} if causes else {}), **({"min_gain_pct": min_gain} if min_gain else {})}
     return diagnose(scn, passages, options=opts)
 
 
+#: A gain threshold no validated gain reaches (a gain is at most 100 %): the gain basis cannot
+#: claim, so a claim can rest only on the agreement of the two fits.
+UNREACHABLE_PCT = 1000.0
+
+
 @pytest.mark.slow
-def test_a_void_below_its_gain_threshold_is_claimed_on_agreement():
-    """World 1's voided sleeper (test_diagnosis.py's draw, seed PARAM_SEED): its validated
-    spectral gain stays below the 25 % threshold (21.8 % measured before this change), and the
-    void fitted independently on the second passage agrees with the first passage's; claimed on
-    agreement, with both fits' gaps within the test's factor 2.5 of the truth."""
+@pytest.mark.parametrize("cause", ["wheel_flat", "corrugation"])
+def test_a_cause_below_its_gain_threshold_is_claimed_on_agreement(cause):
+    """World 1's flat and corrugation (test_diagnosis.py's draws, seed PARAM_SEED) with their
+    gain threshold out of reach: the cause fitted independently on the second passage (24 m/s)
+    agrees with the first passage's fit (18 m/s), and it is claimed on that basis, the verdict
+    saying so. Measured on this code: flat axle 3 both, lengths 45.7 and 43.2 mm (truth 59 mm:
+    the length's model-form bias, the same on both); corrugation 50.48 and 50.41 mm (truth
+    50.50 mm), 0.14 % apart against the 0.52 % tolerance."""
     import numpy as np
-    from test_diagnosis import PARAM_SEED, draw
-    c = "hanging_sleeper"
-    hidden = draw(c, np.random.default_rng([PARAM_SEED, CAUSES.index(c)]))
-    res = _diagnose_world1(hidden, causes=[c])
+    from test_diagnosis import PARAM_SEED, TOL, _truth_params, _within, draw
+    hidden = draw(cause, np.random.default_rng([PARAM_SEED, CAUSES.index(cause)]))
+    res = _diagnose_world1(hidden, causes=[cause], min_gain={cause: UNREACHABLE_PCT})
     row = res.info["rounds"][0][0]
     assert 0 < row["gain_pct"] < row["min_gain_pct"], row["gain_pct"]
     assert row["agreement"] is True and row["validation_fit_significant"], row["agreement_reason"]
     assert row["claimed"] and row["claim_basis"] == "agreement", row
-    assert res.info["causes"] == [c], res.info["summary"]
+    assert res.info["causes"] == [cause], res.info["summary"]
     assert "agreement of two independent fits" in res.info["summary"]
+    truth = _truth_params(cause, hidden)
     for P in (row["parameters"], row["validation_fit_parameters"]):
-        assert max(P["gap_m"] / hidden.hanging_gap, hidden.hanging_gap / P["gap_m"]) <= 2.5, P
+        for k, tol in TOL[cause].items():
+            if k in P:
+                assert _within(P[k], truth[k], tol), (k, P[k], truth[k], tol)
 
 
 @pytest.mark.slow
 def test_the_nominal_track_claims_nothing_on_agreement():
-    """The control (world 1, nominal track, seed 1 as test_control_reports_none): every
-    candidate is fitted; none is claimed, on either basis; a stiffness or damping factor whose
-    two fits agree stays unclaimed (agreement_claims False)."""
+    """The control (world 1, nominal track, seed 1 as test_control_reports_none) with every
+    gain threshold out of reach: every candidate whose effect test passed with a positive gain
+    is refitted on the second passage, and none is claimed on agreement (measured: the
+    corrugation's two fits 180 and 26 mm, the only one tested); the nominal thresholds claim
+    nothing either (test_diagnosis.test_control_reports_none)."""
     import truth_world as tw
-    res = _diagnose_world1(tw.Hidden(), seed=1)
+    res = _diagnose_world1(tw.Hidden(), seed=1, min_gain={c: UNREACHABLE_PCT for c in CAUSES})
     rows = res.info["rounds"][0]
     assert not [r["cause"] for r in rows if r["claimed"]], [(r["cause"], r["claim_basis"], r["agreement_reason"]) for r in rows]
     assert res.info["causes"] == ["none"]
+    assert any(r["agreement"] is not None for r in rows), "no candidate was tested: the control tests nothing"
     for r in rows:
         assert r["claim_basis"] is None
         if r["cause"] in ("foundation_stiffness", "layer_damping") and r["agreement"]:
