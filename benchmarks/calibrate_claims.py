@@ -142,8 +142,10 @@ def agreement_table(rows: list[dict]) -> str:
     with both fits' key parameter, and the claims on either basis."""
     from solvers.diagnosis.causes import REGISTRY
     out = [f"Round 0 of {len(rows)} tuning case(s): {', '.join(r['id'] for r in rows)}.", ""]
-    summ = ["| candidate | agreement may claim | absent: tested / agree / claimed on agreement / claimed on gain "
-            "| present: tested / agree / claimed on agreement / claimed on gain |", "|---|---|---|---|---|"]
+    # "agree" counts the rows whose two fits agree and both pass the effect test: what the
+    # agreement basis would claim if the cause allowed it (Cause.agreement_claims)
+    summ = ["| candidate | agreement may claim | absent: tested / agree (both significant) / claimed on agreement / claimed on gain "
+            "| present: tested / agree (both significant) / claimed on agreement / claimed on gain |", "|---|---|---|---|---|"]
     for c in seeds.CATALOGUE:
         cnt = {"absent": [0, 0, 0, 0], "PRESENT": [0, 0, 0, 0]}
         lines = []
@@ -159,7 +161,7 @@ def agreement_table(rows: list[dict]) -> str:
                     lines.append(f"  {lab:7s} {r['id']:28s} {x.get('agreement_reason')}")
                 continue
             k[0] += 1
-            k[1] += bool(x["agreement"])
+            k[1] += bool(x["agreement"]) and bool(x.get("validation_fit_significant"))
             k[2] += x.get("claim_basis") == "agreement"
             lines.append(f"  {lab:7s} {r['id']:28s} gain {x['gain_pct']:6.1f}/{x['min_gain_pct']:g}  "
                          f"agree {int(bool(x['agreement']))} sig_val {int(bool(x.get('validation_fit_significant')))} "

@@ -127,12 +127,18 @@ def test_corrugation_tolerance_is_the_record_resolution_when_coarser():
     assert 2 / (300 * 4.0) < CORRUGATION_SCAN_REL < 2 / (300 * 0.5)
 
 
-def test_factor_causes_are_not_claimed_on_agreement():
-    """Stiffness and damping fit 0.40–0.86 and 1.4–1.9 on every nominal world-2 case, alike on
-    both data sets: their agreement is a model-form bias agreeing with itself."""
-    assert not REGISTRY["foundation_stiffness"].agreement_claims
-    assert not REGISTRY["layer_damping"].agreement_claims
-    assert {c for c in CAUSES if REGISTRY[c].agreement_claims} == set(CAUSES) - {"foundation_stiffness", "layer_damping"}
+#: Causes whose agreement is no claim basis, from what their fits do on data WITHOUT them
+#: (world 2 tuning, benchmarks/calibrate_claims.py --agreement): stiffness and damping fit
+#: 0.40–0.86 and 1.4–1.9 on every nominal case, alike on both data sets (t-hanging_sleeper-0:
+#: damping 1.51 and 1.42, agreeing); the void's spurious gaps agree (t-drift-0: 0.50 and
+#: 0.44 mm) while a present void's do not (t-hanging_sleeper-0: 0.91 and 0.62 mm).
+NO_AGREEMENT_CLAIMS = {"foundation_stiffness", "layer_damping", "hanging_sleeper"}
+
+
+def test_causes_whose_spurious_fits_agree_are_not_claimed_on_agreement():
+    assert {c for c in CAUSES if not REGISTRY[c].agreement_claims} == NO_AGREEMENT_CLAIMS
+    for c in NO_AGREEMENT_CLAIMS:
+        assert "not claimed on agreement" in REGISTRY[c].agreement_note, c
 
 
 # --------------------------------------------------------------------------- world 1 (slow)
@@ -193,5 +199,5 @@ def test_the_nominal_track_claims_nothing_on_agreement():
     assert any(r["agreement"] is not None for r in rows), "no candidate was tested: the control tests nothing"
     for r in rows:
         assert r["claim_basis"] is None
-        if r["cause"] in ("foundation_stiffness", "layer_damping") and r["agreement"]:
+        if r["cause"] in NO_AGREEMENT_CLAIMS and r["agreement"]:
             assert "not claimed on agreement" in r["agreement_reason"]

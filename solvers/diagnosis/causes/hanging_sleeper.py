@@ -27,6 +27,15 @@ class HangingSleeper(Cause):
     impact = False
     bias_dominated = ("gap_m",)
     uses = "band levels, skewness and axle-passage amplification of the sleeper channel"
+    # world 2 tuning, round 0 (benchmarks/calibrate_claims.py --agreement): where the void is
+    # absent its two fits agreed on t-drift-0 (0.50 and 0.44 mm, gain 8.8 %) and the spurious
+    # gaps cluster at 0.4-0.65 mm (t-corrugation-0 0.46/0.65, t-drift-0); where it is present
+    # they disagreed (t-hanging_sleeper-0: 0.91 and 0.62 mm, ratio 1.48) — and in world 1 too
+    # (0.42 and 0.16 mm, truth 0.41). No tolerance separates the two: not a claim basis
+    agreement_claims = False
+    agreement_note = ("not claimed on agreement: the void's spurious fits agree with each other "
+                      "(world 2 tuning t-drift-0: 0.50 and 0.44 mm) while a present void's need not "
+                      "(t-hanging_sleeper-0: 0.91 and 0.62 mm); benchmarks/calibrate_claims.py")
 
     def evidence(self, obs) -> dict:
         fs, r0, p, cal, v, t, ext = obs.fs, obs.r0, obs.p, obs.cal, obs.v, obs.t, obs.ext
