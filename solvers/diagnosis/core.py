@@ -32,7 +32,10 @@ Protocol (docs/diagnosis.md):
    both fits pass the effect test, its validated gain is positive and the other view is not
    made worse — for the causes whose agreement is evidence (``Cause.agreement_claims``: not
    the stiffness and damping factors, whose model-form bias on nominal track agrees with
-   itself). Claimed
+   itself, nor the void, whose spurious gaps agree too; world 2 tuning,
+   benchmarks/calibrate_claims.py ``--agreement``). The agreement is tested only where it can
+   change the claim (effect test passed, gain positive but below the threshold): it costs a
+   second fit. Claimed
    causes are added greedily (up to ``max_causes``) and the search is repeated on the extended
    model. Nothing claimed → ``none``. What remains is reported as the unexplained residual.
 6. Uncertainty of a claimed finding's parameters: Gauss–Newton covariance of its misfit vector
