@@ -141,11 +141,12 @@ def agreement_table(rows: list[dict]) -> str:
     validated gain positive but below the threshold) and where it is PRESENT; each tested row
     with both fits' key parameter, and the claims on either basis."""
     from solvers.diagnosis.causes import REGISTRY
+    from solvers.diagnosis.core import AGREEMENT_MIN_GAIN_FRACTION
     out = [f"Round 0 of {len(rows)} tuning case(s): {', '.join(r['id'] for r in rows)}.", ""]
     # "agree" counts the rows whose two fits agree and both pass the effect test: what the
     # agreement basis would claim if the cause allowed it (Cause.agreement_claims)
-    summ = ["| candidate | agreement may claim | absent: tested / agree (both significant) / claimed on agreement / claimed on gain "
-            "| present: tested / agree (both significant) / claimed on agreement / claimed on gain |", "|---|---|---|---|---|"]
+    summ = ["| candidate | agreement may claim | absent: tested / agree (both significant) / claimed on agreement (current rule) / claimed on gain "
+            "| present: tested / agree (both significant) / claimed on agreement (current rule) / claimed on gain |", "|---|---|---|---|---|"]
     for c in seeds.CATALOGUE:
         cnt = {"absent": [0, 0, 0, 0], "PRESENT": [0, 0, 0, 0]}
         lines = []
@@ -162,7 +163,10 @@ def agreement_table(rows: list[dict]) -> str:
                 continue
             k[0] += 1
             k[1] += bool(x["agreement"]) and bool(x.get("validation_fit_significant"))
-            k[2] += x.get("claim_basis") == "agreement"
+            # claimed on agreement under the current rule (the row's own claim_basis may be
+            # from older code): agree, both significant, gain at half the threshold, allowed
+            k[2] += bool(x["agreement"] and x.get("validation_fit_significant") and REGISTRY[c].agreement_claims
+                         and x["gain_pct"] >= AGREEMENT_MIN_GAIN_FRACTION * x["min_gain_pct"])
             lines.append(f"  {lab:7s} {r['id']:28s} gain {x['gain_pct']:6.1f}/{x['min_gain_pct']:g}  "
                          f"agree {int(bool(x['agreement']))} sig_val {int(bool(x.get('validation_fit_significant')))} "
                          f"basis {x.get('claim_basis')}: {x.get('agreement_reason')}")

@@ -213,7 +213,7 @@ def _summary(accepted, rep) -> str:
         kb, ka = "validation_" + r["metric"] + "_before", "validation_" + r["metric"] + "_after"
         s = f"{r['cause']} ({P}): validated {r['metric']} misfit {r[kb]:.3g} -> {r[ka]:.3g}, gain {r['gain_pct']:.1f} %"
         if r.get("claim_basis") == "agreement":
-            s += (f", claimed on the agreement of two independent fits (below its {r['min_gain_pct']:.0f} % "
+            s += (f", claimed on the agreement of two independent fits (the gain below its {r['min_gain_pct']:.0f} % "
                   f"threshold; {r.get('agreement_reason', '')})")
         else:
             s += f", claimed on its gain (threshold {r['min_gain_pct']:.0f} %)"

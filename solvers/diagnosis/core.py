@@ -29,13 +29,12 @@ Protocol (docs/diagnosis.md):
    "agreement" when, fitted again independently on the validation data over the validation
    model, the two fits agree (the cause's :meth:`~solvers.diagnosis.causes.base.Cause.agree`:
    the same axle and length, joint position, wavelength, frequency … within their resolution),
-   both fits pass the effect test, its validated gain is positive and the other view is not
-   made worse — for the causes whose agreement is evidence (``Cause.agreement_claims``: not
+   both fits pass the effect test, its validated gain reaches half its threshold
+   (``AGREEMENT_MIN_GAIN_FRACTION``) and the other view is not made worse — for the causes whose agreement is evidence (``Cause.agreement_claims``: not
    the stiffness and damping factors, whose model-form bias on nominal track agrees with
    itself, nor the void, whose spurious gaps agree too; world 2 tuning,
-   benchmarks/calibrate_claims.py ``--agreement``). The agreement is tested only where it can
-   change the claim (effect test passed, gain positive but below the threshold): it costs a
-   second fit. Claimed
+   benchmarks/calibrate_claims.py ``--agreement``). The agreement is tested only where the
+   effect test passed and the gain is positive but below the threshold: it costs a second fit. Claimed
    causes are added greedily (up to ``max_causes``) and the search is repeated on the extended
    model. Nothing claimed → ``none``. What remains is reported as the unexplained residual.
 6. Uncertainty of a claimed finding's parameters: Gauss–Newton covariance of its misfit vector
@@ -94,11 +93,17 @@ MAX_OTHER_LOSS_PCT = 20.0
 MAX_WORSE_PCT = 2.0
 
 
-#: Smallest validated gain [%] on the primary misfit with which a candidate may be claimed on
-#: the agreement of its two independent fits: any gain (> 0). The agreement is the evidence
-#: that it is a cause; a gain above zero says that, transferred to data it did not see, it
-#: still brings the model nearer the data. A cause that makes its own primary misfit worse on
-#: the validation data is not claimed whatever its fits agree on.
+#: Smallest validated gain on the primary misfit with which a candidate may be claimed on the
+#: agreement of its two independent fits, as a fraction of its gain threshold [-]: half, the
+#: floor the gain basis already sets on the combined gain. The threshold is the largest gain
+#: a spurious fit reaches; agreement stands in for the margin above it, not for the cause
+#: explaining a part of the data. Measured on world 2's tuning cases (round 0,
+#: benchmarks/calibrate_claims.py --agreement): two fits on data WITHOUT the cause agreed with
+#: gains of 0.1 % (t-none-0: a corrugation of 92.2/92.1 mm — both passages run over the same
+#: rail, whose random roughness has the same strongest component on both), 0.8 % (t-rattle-0:
+#: speed factors 0.980/0.988, the record's two halves) and 8.8 % of 25 (t-drift-0: void).
+AGREEMENT_MIN_GAIN_FRACTION = 0.5
+#: The agreement is tested (and recorded) from any positive gain: the calibration reads it.
 AGREEMENT_MIN_GAIN_PCT = 0.0
 
 
@@ -241,10 +246,13 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
     if not row["claimed"] and sig and AGREEMENT_MIN_GAIN_PCT < row["gain_pct"] < row["min_gain_pct"]:
         row.update(_agreement(cause, fit, cal, val, base_val, opt))
         c = get(cause)
-        if row["agreement"] and row["validation_fit_significant"] and other_ok and c.agreement_claims:
+        floor = AGREEMENT_MIN_GAIN_FRACTION * row["min_gain_pct"]
+        if row["agreement"] and row["validation_fit_significant"] and other_ok and c.agreement_claims and row["gain_pct"] >= floor:
             row["claimed"], row["claim_basis"] = True, "agreement"
         elif row["agreement"] and not c.agreement_claims:
             row["agreement_reason"] += "; " + c.agreement_note
+        elif row["agreement"] and row["gain_pct"] < floor:
+            row["agreement_reason"] += f"; not claimed: validated gain {row['gain_pct']:.1f} % below half its threshold ({floor:.1f} %)"
     else:
         row.update({"agreement": None, "validation_fit_parameters": {}, "validation_fit_significant": None,
                     "agreement_reason": ("not tested: claimed on its gain" if row["claimed"] else

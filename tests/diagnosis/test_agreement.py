@@ -5,8 +5,9 @@ Fast: each cause's ``agree`` on synthetic parameter pairs, one pair inside and o
 tolerance, and the tolerances against the resolution arguments they state (the impact level's
 degrees of freedom, the record's Rayleigh resolution, the 1/6-octave bands, the fit's grid).
 Slow: the claim path of the orchestrator in world 1 (tests/diagnosis/truth_world.py): a flat
-and a corrugation whose gain threshold is out of reach are claimed on the agreement of their
-two fits; on the nominal track (the control), with every threshold out of reach, nothing is.
+and a corrugation whose gain threshold is raised above their gain (which stays above half of
+it) are claimed on the agreement of their two fits; on the nominal track (the control)
+nothing is.
 (World 1's voided sleeper, 23.5 % against its 25 %, is NOT claimed on agreement: its second
 passage's gap fits 0.16 mm against the first's 0.42 mm, truth 0.41 mm — the gap misfit is
 many-valued, docs/diagnosis.md.)
@@ -153,26 +154,29 @@ def _diagnose_world1(hidden, causes=None, seed=0, min_gain=None):
     return diagnose(scn, passages, options=opts)
 
 
-#: A gain threshold no validated gain reaches (a gain is at most 100 %): the gain basis cannot
-#: claim, so a claim can rest only on the agreement of the two fits.
-UNREACHABLE_PCT = 1000.0
+#: Gain thresholds above the gains measured in world 1 on this code (flat 38.4 %, corrugation
+#: 51.5 %) that keep those gains above half the threshold (core.AGREEMENT_MIN_GAIN_FRACTION):
+#: the gain basis cannot claim, the agreement basis may.
+RAISED_PCT = {"wheel_flat": 60.0, "corrugation": 80.0}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("cause", ["wheel_flat", "corrugation"])
 def test_a_cause_below_its_gain_threshold_is_claimed_on_agreement(cause):
     """World 1's flat and corrugation (test_diagnosis.py's draws, seed PARAM_SEED) with their
-    gain threshold out of reach: the cause fitted independently on the second passage (24 m/s)
-    agrees with the first passage's fit (18 m/s), and it is claimed on that basis, the verdict
-    saying so. Measured on this code: flat axle 3 both, lengths 45.7 and 43.2 mm (truth 59 mm:
-    the length's model-form bias, the same on both); corrugation 50.48 and 50.41 mm (truth
-    50.50 mm), 0.14 % apart against the 0.52 % tolerance."""
+    gain threshold raised above their validated gain (RAISED_PCT): the cause fitted
+    independently on the second passage (24 m/s) agrees with the first passage's fit (18 m/s),
+    and it is claimed on that basis, the verdict saying so. Measured on this code: flat axle 3
+    both, lengths 45.7 and 43.2 mm (truth 59 mm: the length's model-form bias, the same on
+    both); corrugation 50.48 and 50.41 mm (truth 50.50 mm), 0.14 % apart (tolerance 0.52 %)."""
     import numpy as np
     from test_diagnosis import PARAM_SEED, TOL, _truth_params, _within, draw
+
+    from solvers.diagnosis.core import AGREEMENT_MIN_GAIN_FRACTION
     hidden = draw(cause, np.random.default_rng([PARAM_SEED, CAUSES.index(cause)]))
-    res = _diagnose_world1(hidden, causes=[cause], min_gain={cause: UNREACHABLE_PCT})
+    res = _diagnose_world1(hidden, causes=[cause], min_gain={cause: RAISED_PCT[cause]})
     row = res.info["rounds"][0][0]
-    assert 0 < row["gain_pct"] < row["min_gain_pct"], row["gain_pct"]
+    assert AGREEMENT_MIN_GAIN_FRACTION * row["min_gain_pct"] <= row["gain_pct"] < row["min_gain_pct"], row["gain_pct"]
     assert row["agreement"] is True and row["validation_fit_significant"], row["agreement_reason"]
     assert row["claimed"] and row["claim_basis"] == "agreement", row
     assert res.info["causes"] == [cause], res.info["summary"]
@@ -186,13 +190,12 @@ def test_a_cause_below_its_gain_threshold_is_claimed_on_agreement(cause):
 
 @pytest.mark.slow
 def test_the_nominal_track_claims_nothing_on_agreement():
-    """The control (world 1, nominal track, seed 1 as test_control_reports_none) with every
-    gain threshold out of reach: every candidate whose effect test passed with a positive gain
-    is refitted on the second passage, and none is claimed on agreement (measured: the
-    corrugation's two fits 180 and 26 mm, the only one tested); the nominal thresholds claim
-    nothing either (test_diagnosis.test_control_reports_none)."""
+    """The control (world 1, nominal track, seed 1 as test_control_reports_none), every
+    candidate fitted with the catalogue's thresholds: the candidates whose effect test passed
+    with a positive gain below the threshold are refitted on the second passage, and none is
+    claimed, on either basis (measured: the corrugation, the only one tested, 180 and 26 mm)."""
     import truth_world as tw
-    res = _diagnose_world1(tw.Hidden(), seed=1, min_gain={c: UNREACHABLE_PCT for c in CAUSES})
+    res = _diagnose_world1(tw.Hidden(), seed=1)
     rows = res.info["rounds"][0]
     assert not [r["cause"] for r in rows if r["claimed"]], [(r["cause"], r["claim_basis"], r["agreement_reason"]) for r in rows]
     assert res.info["causes"] == ["none"]
