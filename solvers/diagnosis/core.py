@@ -32,7 +32,7 @@ Protocol (docs/diagnosis.md):
    both fits pass the effect test, its validated gain reaches half its threshold
    (``AGREEMENT_MIN_GAIN_FRACTION``) and the other view is not made worse — for the causes whose agreement is evidence (``Cause.agreement_claims``: not
    the stiffness and damping factors, whose model-form bias on nominal track agrees with
-   itself, nor the void, whose spurious gaps agree too; world 2 tuning,
+   itself, nor the void and the resonance, whose spurious fits agree too; world 2 tuning,
    benchmarks/calibrate_claims.py ``--agreement``). The agreement is tested only where the
    effect test passed and the gain is positive but below the threshold: it costs a second fit. Claimed
    causes are added greedily (up to ``max_causes``) and the search is repeated on the extended

@@ -132,8 +132,10 @@ def test_corrugation_tolerance_is_the_record_resolution_when_coarser():
 #: (world 2 tuning, benchmarks/calibrate_claims.py --agreement): stiffness and damping fit
 #: 0.40–0.86 and 1.4–1.9 on every nominal case, alike on both data sets (t-hanging_sleeper-0:
 #: damping 1.51 and 1.42, agreeing); the void's spurious gaps agree (t-drift-0: 0.50 and
-#: 0.44 mm) while a present void's do not (t-hanging_sleeper-0: 0.91 and 0.62 mm).
-NO_AGREEMENT_CLAIMS = {"foundation_stiffness", "layer_damping", "hanging_sleeper"}
+#: 0.44 mm) while a present void's do not (t-hanging_sleeper-0: 0.91 and 0.62 mm); the
+#: resonance's fits on nominal track find one frequency, 430-457 Hz, on both data sets
+#: (t-none-0: 450.8 and 456.8 Hz).
+NO_AGREEMENT_CLAIMS = {"foundation_stiffness", "layer_damping", "hanging_sleeper", "unmodelled_resonance"}
 
 
 def test_causes_whose_spurious_fits_agree_are_not_claimed_on_agreement():

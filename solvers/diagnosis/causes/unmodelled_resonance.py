@@ -25,6 +25,14 @@ class UnmodelledResonance(Cause):
     impact = False
     bias_dominated = ()
     uses = "band levels after the roughness fit (a narrow peak fixed in frequency at both speeds)"
+    # world 2 tuning, round 0 (benchmarks/calibrate_claims.py --agreement): on data without a
+    # resonance both fits land at one frequency, 430-457 Hz (t-none-0 450.8/456.8 Hz at a
+    # 7.4 % gain, t-layer_damping-0 430.5/439.2 Hz): a feature of the nominal model's chain
+    # that agrees with itself, as the factors' bias does; no present case was tested
+    agreement_claims = False
+    agreement_note = ("not claimed on agreement: on nominal world-2 track both fits find one "
+                      "frequency, 430-457 Hz (t-none-0: 450.8 and 456.8 Hz), a model-form feature "
+                      "agreeing with itself; benchmarks/calibrate_claims.py")
 
     def evidence(self, obs) -> dict:
         peaks, moving = obs.peaks, obs.moving
