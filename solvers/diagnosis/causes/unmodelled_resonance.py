@@ -19,7 +19,7 @@ import math
 import numpy as np
 from scipy import optimize
 
-from solvers.diagnosis.causes.base import Cause, Fit, inside
+from solvers.diagnosis.causes.base import HALF_BAND, Cause, Fit, Resolution, inside
 from solvers.diagnosis.context import Ctx, channel_pair, misfit, misfit_vectors
 from solvers.diagnosis.model import Extension
 
@@ -63,6 +63,16 @@ class UnmodelledResonance(Cause):
     uses = ("the sleeper/rail transfer against the model's (H1 with coherence, and the log-ratio of the two "
             "channels' band levels): a narrow peak fixed in frequency at both speeds on one channel, then a dip; "
             "one channel: band levels after the roughness fit")
+    # world 2 tuning, round 0 (benchmarks/calibrate_claims.py --agreement): on data without a
+    # resonance both fits land at one frequency, 430-457 Hz (t-none-0 450.8/456.8 Hz at a
+    # 7.4 % gain, t-layer_damping-0 430.5/439.2 Hz): a feature of the nominal model's chain
+    # that agrees with itself, as the factors' bias does; no present case was tested. (Measured
+    # before the transfer evidence of the one-channel mount; its claim now also needs the
+    # transfer peak on the fitted channel.)
+    agreement_claims = False
+    agreement_note = ("not claimed on agreement: on nominal world-2 track both fits find one "
+                      "frequency, 430-457 Hz (t-none-0: 450.8 and 456.8 Hz), a model-form feature "
+                      "agreeing with itself; benchmarks/calibrate_claims.py")
 
     def evidence(self, obs) -> dict:
         peaks, moving = obs.peaks, obs.moving
@@ -131,6 +141,14 @@ class UnmodelledResonance(Cause):
                      f"{TRANSFER_AGREE:.0%}) {TRANSFER_PEAK_DB:.0f} dB over its baseline at every speed, "
                      f"with a dip of {-TRANSFER_DIP_DB:.0f} dB or more above it")
         return passes, rule
+
+    def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
+        """The same frequency within half a 1/6-octave band (HALF_BAND: the fit places a peak
+        by the levels of the bands it straddles)."""
+        fa, fb = a.parameters["frequency_hz"], b.parameters["frequency_hz"]
+        r = max(fa / fb, fb / fa)
+        return r <= HALF_BAND, (f"frequencies {fa:.1f} and {fb:.1f} Hz, ratio {r:.3f} "
+                                f"({'<=' if r <= HALF_BAND else '>'} {HALF_BAND:.3f}, half a 1/6-octave band)")
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         P = fit.parameters
