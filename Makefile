@@ -3,6 +3,7 @@
 #   make test  — install what the tests need (Python packages, Debian's chromium) and run the whole suite
 # and for the edit–test loop:
 #   make test-fast — unit and verification tests only (-m "not slow and not e2e"), under 2 minutes
+#   make screenshots — the browser tests alone, writing their screenshots (tests/e2e/screenshots/)
 PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
@@ -15,7 +16,7 @@ JOBS ?= 3
 # each worker: collecting took 10.0 CPU-s per worker, 4.7 with the cache (issue 17)
 PYTEST := PATH="$(abspath $(BIN)):$$PATH" PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -q -n $(JOBS) --dist loadgroup
 
-.PHONY: run test test-fast install install-test clean
+.PHONY: run test test-fast screenshots install install-test clean
 
 $(BIN)/trackvib: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -34,8 +35,13 @@ install-test: install
 	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq chromium; \
 	  else sudo apt-get update -qq && sudo apt-get install -y -qq chromium; fi; }
 
+# The suite writes no screenshots (tests/e2e/conftest.py SCREENSHOTS: no test reads them, and
+# they were about a quarter of chromium's CPU); `make screenshots` writes them.
 test: install-test
-	$(PYTEST)
+	TRACKVIB_E2E_SCREENSHOTS=0 $(PYTEST)
+
+screenshots: install-test
+	TRACKVIB_E2E_SCREENSHOTS=1 $(PYTEST) tests/e2e
 
 test-fast: install
 	$(PYTEST) -m "not slow and not e2e"

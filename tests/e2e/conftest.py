@@ -21,6 +21,14 @@ SHOTS = HERE / "screenshots"
 
 pytestmark = pytest.mark.e2e
 
+#: Whether the tests write their screenshots (tests/e2e/screenshots/, docs/dashboard.md).
+#: ``TRACKVIB_E2E_SCREENSHOTS=0`` (``make test`` sets it; ``make screenshots`` writes them):
+#: a screenshot is for a person to look at, no test reads one, and rasterising and encoding
+#: them was about a quarter of chromium's CPU (test_rig_ui.py: 26.4 CPU-s with its ten, 19.7
+#: without, load 3-4). Without them a screenshot call still waits until its element is
+#: visible, as Playwright's screenshot does, so each call keeps that check.
+SCREENSHOTS = os.environ.get("TRACKVIB_E2E_SCREENSHOTS", "1") != "0"
+
 #: Where the dashboard looks for plotly.js (frontend/js/plotly-loader.js), in order.
 PLOTLY_PATHS = ["/vendor/plotly.min.js", "/static/vendor/plotly.min.js", "/static/plotly.min.js"]
 
@@ -111,12 +119,34 @@ def browser():
         b.close()
 
 
+def _no_screenshot(monkeypatch) -> None:
+    """Page/Locator/ElementHandle ``screenshot`` write nothing (``SCREENSHOTS`` off): the
+    locator's still waits until its element is visible (what Playwright's waits for first)."""
+    from playwright.sync_api import ElementHandle, Locator, Page
+
+    def page_shot(self, **kw) -> bytes:
+        return b""
+
+    def locator_shot(self, **kw) -> bytes:
+        self.wait_for(state="visible", timeout=kw.get("timeout"))
+        return b""
+
+    def handle_shot(self, **kw) -> bytes:
+        self.wait_for_element_state("visible", timeout=kw.get("timeout"))
+        return b""
+    monkeypatch.setattr(Page, "screenshot", page_shot)
+    monkeypatch.setattr(Locator, "screenshot", locator_shot)
+    monkeypatch.setattr(ElementHandle, "screenshot", handle_shot)
+
+
 @pytest.fixture
-def page(browser, service):
+def page(browser, service, monkeypatch):
     """A fresh page on the service. plotly.js comes from the service; while the service does
     not serve it yet, the file of the installed plotly package is handed to the page at the
     first path the dashboard asks for (test_service_serves_plotly reports that gap)."""
     SHOTS.mkdir(exist_ok=True)
+    if not SCREENSHOTS:
+        _no_screenshot(monkeypatch)
     ctx = browser.new_context(viewport={"width": 1280, "height": 900}, accept_downloads=True)
     pg = ctx.new_page()
     errors: list[str] = []
