@@ -28,6 +28,11 @@ pytestmark = pytest.mark.e2e
 #: without, load 3-4). Without them a screenshot call still waits until its element is
 #: visible, as Playwright's screenshot does, so each call keeps that check.
 SCREENSHOTS = os.environ.get("TRACKVIB_E2E_SCREENSHOTS", "1") != "0"
+#: The window widths of the screenshots. Without screenshots a loop over them runs once at
+#: the page's own width (``page``: 1280 px), so whatever it waits for and checks still runs,
+#: without the two resizes that re-lay out every plot on the page.
+VIEWPORT = {"width": 1280, "height": 900}
+SHOT_WIDTHS = (1440, 1024) if SCREENSHOTS else (VIEWPORT["width"],)
 
 #: Where the dashboard looks for plotly.js (frontend/js/plotly-loader.js), in order.
 PLOTLY_PATHS = ["/vendor/plotly.min.js", "/static/vendor/plotly.min.js", "/static/plotly.min.js"]
@@ -147,7 +152,7 @@ def page(browser, service, monkeypatch):
     SHOTS.mkdir(exist_ok=True)
     if not SCREENSHOTS:
         _no_screenshot(monkeypatch)
-    ctx = browser.new_context(viewport={"width": 1280, "height": 900}, accept_downloads=True)
+    ctx = browser.new_context(viewport=dict(VIEWPORT), accept_downloads=True)
     pg = ctx.new_page()
     errors: list[str] = []
     pg.on("pageerror", lambda e: errors.append(str(e)))

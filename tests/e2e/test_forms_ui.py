@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.e2e.conftest import SHOTS
+from tests.e2e.conftest import SHOT_WIDTHS, SHOTS
 
 pytestmark = pytest.mark.e2e
 
@@ -48,7 +48,7 @@ def test_add_layer_above_half_space_and_layer_error_at_its_field(page, service):
     red = page.evaluate("""() => [...document.querySelectorAll('input, select, textarea')].filter(e =>
         getComputedStyle(e).borderTopColor === 'rgb(213, 94, 0)').map(e => e.name || e.id)""")
     assert red == ["track.layers.1.thickness"], red
-    for w in (1440, 1024):
+    for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
         _scroll_to(page, "[data-path='track.layers.1.thickness']")
         page.screenshot(path=str(SHOTS / f"25-layer-error-{w}.png"))
@@ -71,7 +71,7 @@ def test_numbers_rounded_with_engineering_readouts(page, service):
     speed.fill("25")
     assert page.inner_text("[data-path='speed'] .readout") == "= 90 km/h"
     assert float(page.get_attribute("[data-path='track.layers.0.E'] input", "title").split(": ")[1]) == E
-    for w in (1440, 1024):
+    for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
         _scroll_to(page, "[data-path='track.layers.0.E']")
         page.screenshot(path=str(SHOTS / f"26-form-readouts-{w}.png"))
@@ -96,7 +96,7 @@ def test_fields_the_analysis_ignores_are_folded_and_marked(page, service):
     page.select_option("#f-analysis", "receptance")
     assert page.evaluate(state, "track.layers") == {"unused": True, "open": False, "tag": "not used by the receptance analysis"}
     assert page.evaluate(state, "track.ballast")["unused"] is False
-    for w in (1440, 1024):
+    for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
         _scroll_to(page, "[data-path='track.layers'] > details > summary")
         page.screenshot(path=str(SHOTS / f"28-unused-receptance-{w}.png"))
@@ -145,7 +145,7 @@ def test_fields_entered_in_engineering_units_are_sent_in_si(page, service):
     assert got["speed"] == 25.0 and got["track"]["layers"][0]["E"] == 2500000.0, (got["speed"], got["track"]["layers"][0]["E"])
     assert got["track"]["layers"][1]["E"] == sc["track"]["layers"][1]["E"]  # untouched: exact, not rounded
     page.select_option("#f-analysis", "passage")  # the layers unfolded again for the screenshots
-    for w in (1440, 1024):
+    for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
         _scroll_to(page, "[data-path='track.layers.0.E']")
         page.screenshot(path=str(SHOTS / f"36-form-units-{w}.png"))

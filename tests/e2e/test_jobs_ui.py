@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from tests.e2e.conftest import SHOTS
+from tests.e2e.conftest import SHOT_WIDTHS, SHOTS
 from tests.e2e.test_dashboard import scenario, submit
 
 pytestmark = pytest.mark.e2e
@@ -53,7 +53,7 @@ def test_jobs_sorted_searched_with_duration_and_clone_and_edit(page, service):
     page.click("button[data-sort='duration']")
     ds = [float(x or -1) for x in page.eval_on_selector_all("table.jobs tbody tr", "rs => rs.map(r => r.dataset.duration)")]
     assert ds == sorted(ds)
-    for w in (1440, 1024):
+    for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
         page.screenshot(path=str(SHOTS / f"27-jobs-{w}.png"))
     page.set_viewport_size({"width": 1280, "height": 900})

@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from tests.e2e.conftest import SHOTS, shot
+from tests.e2e.conftest import SHOT_WIDTHS, SHOTS, shot
 from tests.e2e.test_dashboard import plots, scenario, submit, wait_succeeded
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
@@ -74,7 +74,7 @@ def test_measured_against_predicted_aligned_with_residual_rmsd_spectra_and_bands
     heights = page.evaluate("""() => { const g = document.querySelector('#plot-force'); const L = g._fullLayout;
         return Object.keys(L).filter(k => /^yaxis\\d*$/.test(k)).map(k => L[k]._length); }""")
     assert len(heights) == 12 and min(heights) >= 100, heights
-    for w in (1440, 1024):
+    for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
         page.wait_for_timeout(400)
         page.locator("#plot-force").locator("xpath=..").screenshot(path=str(SHOTS / f"22-force-panels-{w}.png"))
@@ -105,7 +105,7 @@ def test_measured_against_predicted_aligned_with_residual_rmsd_spectra_and_bands
     # the residual drawn is measured − predicted of the service
     r = page.evaluate("() => { const d = document.querySelector('#mvp-time').data; return d.find(x => x.name === 'residual').y.length; }")
     assert r > 100
-    for w in (1440, 1024):
+    for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
         page.wait_for_timeout(400)
         page.locator("#mvp").screenshot(path=str(SHOTS / f"20-measured-vs-predicted-{w}.png"))

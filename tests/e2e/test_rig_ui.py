@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from backend.client import metric_values
-from tests.e2e.conftest import SHOTS, shot
+from tests.e2e.conftest import SHOT_WIDTHS, SHOTS, shot
 from tests.e2e.test_dashboard import plots, wait_succeeded
 
 pytestmark = pytest.mark.e2e
@@ -21,7 +21,7 @@ def test_rig_form_run_and_plots(page, service):
     assert page.locator("[data-path='analysis.alpha'] .unit").inner_text() == "1/s"
     assert page.locator("[data-path='analysis.sensor.natural_frequency'] .unit").text_content() == "Hz"  # in a folded group
     page.locator("[data-path='analysis.duration'] input").fill("2")
-    for w in (1440, 1024):
+    for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
         page.wait_for_timeout(800)
         page.locator("[data-path='analysis.alpha']").scroll_into_view_if_needed()
@@ -43,7 +43,7 @@ def test_rig_form_run_and_plots(page, service):
     assert len(spec) >= 3 and "N²/Hz" in units.replace("^2", "²") and "m²/Hz" in units.replace("^2", "²")
     forces = next(p for p in ps if p["id"] == "plot-force")
     assert any("load-sensor" in n for n in forces["names"]) and any("actuator" in n for n in forces["names"])
-    for w in (1440, 1024):
+    for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
         page.wait_for_timeout(1500)     # Plotly's responsive relayout after the resize
         shot(page, f"rig-result-{w}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.e2e.conftest import SHOTS, shot
+from tests.e2e.conftest import SHOT_WIDTHS, SHOTS, shot
 from tests.e2e.test_dashboard import plots, wait_succeeded
 
 pytestmark = pytest.mark.e2e
@@ -36,7 +36,7 @@ def test_turnout_impact_and_modes_plots(page, service):
     vz = next(p for p in ps if p["id"] == "plot-impact_velocity")
     assert "speed" in " ".join(vz["titles"].values()).lower()
     assert "measurement vs TrackVib [dB]" in page.locator("#result").text_content()  # the dB table (folded section)
-    page.set_viewport_size({"width": 1440, "height": 900})
+    page.set_viewport_size({"width": SHOT_WIDTHS[0], "height": 900})  # 1440 with screenshots
     page.wait_for_timeout(1200)
     shot(page, "turnout-impact-result-1440")
     for g in ("impact_velocity", "accelerogram"):
@@ -64,7 +64,7 @@ def test_turnout_passage_plots(page, service):
     ids = {p["id"] for p in ps}
     assert {"plot-accelerogram", "plot-force", "plot-displacement", "plot-profile"} <= ids, ids
     assert all(p["points"] > 0 for p in ps)
-    page.set_viewport_size({"width": 1440, "height": 900})
+    page.set_viewport_size({"width": SHOT_WIDTHS[0], "height": 900})  # 1440 with screenshots
     page.wait_for_timeout(1200)
     page.locator("#plot-profile").first.screenshot(path=str(SHOTS / "turnout-passage-profile-1440.png"))
     page.locator("#plot-accelerogram").first.screenshot(path=str(SHOTS / "turnout-passage-accelerogram-1440.png"))
