@@ -3,6 +3,7 @@ subprocess on a free loopback port with a temporary data directory) and Debian's
 driven by Playwright (never a downloaded browser)."""
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import signal
@@ -102,6 +103,13 @@ class Service:
                 return p
         return None
 
+    @functools.cached_property
+    def plotly_path(self) -> str | None:
+        """``served_plotly()`` asked once, for the ``page`` fixture: the service's static files
+        do not change while it runs, and each asking fetched the 4.6 MB file (0.07 CPU-s
+        before every browser test)."""
+        return self.served_plotly()
+
 
 @pytest.fixture(scope="session")
 def service(tmp_path_factory):
@@ -156,7 +164,7 @@ def page(browser, service, monkeypatch):
     pg = ctx.new_page()
     errors: list[str] = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
-    if service.served_plotly() is None:
+    if service.plotly_path is None:
         body = plotly_file().read_bytes()
         pg.route("**/vendor/plotly.min.js", lambda route: route.fulfill(status=200, body=body, content_type="application/javascript"))
     pg.set_default_timeout(30_000)
