@@ -36,7 +36,7 @@ install-test: install
 	  else sudo apt-get update -qq && sudo apt-get install -y -qq chromium; fi; }
 
 # The suite writes no screenshots (tests/e2e/conftest.py SCREENSHOTS: no test reads them, and
-# they were about a quarter of chromium's CPU); `make screenshots` writes them.
+# with the resizes to their widths they cost 53 CPU-s of the browser tests' 384); `make screenshots` writes them.
 test: install-test
 	TRACKVIB_E2E_SCREENSHOTS=0 $(PYTEST)
 

@@ -24,10 +24,11 @@ pytestmark = pytest.mark.e2e
 
 #: Whether the tests write their screenshots (tests/e2e/screenshots/, docs/dashboard.md).
 #: ``TRACKVIB_E2E_SCREENSHOTS=0`` (``make test`` sets it; ``make screenshots`` writes them):
-#: a screenshot is for a person to look at, no test reads one, and rasterising and encoding
-#: them was about a quarter of chromium's CPU (test_rig_ui.py: 26.4 CPU-s with its ten, 19.7
-#: without, load 3-4). Without them a screenshot call still waits until its element is
-#: visible, as Playwright's screenshot does, so each call keeps that check.
+#: a screenshot is for a person to look at, no test reads one, and rasterising them (and the
+#: resizes to their widths) cost 53 CPU-s over 25 of the 32 browser tests: 383.6 -> 330.2 CPU-s,
+#: test CPU + child CPU from TRACKVIB_TEST_TIMELINE, one file at a time, load 3-6 (issue 17).
+#: Without them a screenshot call still waits until its element is visible, as Playwright's
+#: screenshot does, so each call keeps that check.
 SCREENSHOTS = os.environ.get("TRACKVIB_E2E_SCREENSHOTS", "1") != "0"
 #: The window widths of the screenshots. Without screenshots a loop over them runs once at
 #: the page's own width (``page``: 1280 px), so whatever it waits for and checks still runs,
