@@ -54,3 +54,22 @@ def test_the_html_report_and_the_cli_show_an_old_diagnosis(tmp_path, capsys):
     first = info["findings"][0]
     assert f"{first['cause']:<22} claimed={first['claimed']}" in out
     assert all(f"{k} = " in out for k in first["parameters"])
+
+
+def test_the_cli_says_on_what_a_claim_rests(tmp_path, capsys):
+    """A finding claimed on the agreement of two independent fits says so, and one whose two
+    fits were compared says whether they agree (the typed report's claim_basis, agreement)."""
+    m = json.loads(LEGACY.read_text())
+    rows = m["info"]["findings"]
+    rows[0].update(claimed=True, claim_basis="agreement", agreement=True)
+    if len(rows) > 1:
+        rows[1].update(claimed=False, claim_basis=None, agreement=False)
+    d = tmp_path / "r"
+    d.mkdir()
+    (d / "manifest.json").write_text(json.dumps(m))
+    np.savez(d / "arrays.npz")
+    print_diagnosis(Result.load(d).diagnosis)
+    out = capsys.readouterr().out
+    assert f"{rows[0]['cause']:<22} claimed on agreement, two fits agree" in out
+    if len(rows) > 1:
+        assert f"{rows[1]['cause']:<22} claimed=False, two fits disagree" in out
