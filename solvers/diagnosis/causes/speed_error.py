@@ -3,7 +3,7 @@
 Evidence: correlation of the measured and modelled power envelopes over speed factors 0.85–1.15.
 Fit: the speed factor (0.8–1.25) on the power envelope, refined on the waveform where the model
 predicts it; the first-axle time re-aligned unless a wheel detector measured it (the nuisance).
-Claim: speed off by more than 1 %.
+Claim: speed off by more than 3.5 % (SPEED_EFFECT_MIN: the stated axle geometry's resolution).
 """
 from __future__ import annotations
 
@@ -16,9 +16,19 @@ from solvers.diagnosis.context import WAVEFORM_KNOWN_RMSD, Ctx, envelope, envelo
 from solvers.diagnosis.model import Extension
 
 #: Largest difference of two speed factors fitted on independent data that counts as the same
-#: [-]: the cause's effect threshold (significant: "speed off by more than 1 %"), the smallest
-#: speed error it tells from none; two factors closer than that are one value at its resolution.
+#: [-]: the repeatability of the envelope fit (world 1: 1.7 % bias, well under 1 % scatter
+#: between passages); two factors closer than that are one value at its resolution.
 SPEED_FACTOR_TOL = 0.01
+#: Smallest speed error the diagnosis tells from none, |factor − 1| [-]. The axle passage
+#: pattern the factor is fitted on is the STATED vehicle's, and a fleet's cars differ from the
+#: stated geometry by a few per cent (world 2's car types: wheelbases 2.45 and 2.6 m, bogie
+#: centres 13.9 and 14.2 m, against 2.5 and 14 m stated), which the factor absorbs. Measured on
+#: 22 world-2 TUNING cases without a speed error (round 0, every run of this session's helpers):
+#: fitted factors 0.968–1.018; three of them (0.968 t-layer_damping-2, 0.978
+#: t-unmodelled_resonance-1, 0.980 t-rattle-0) were claimed under the former 1 % threshold, two
+#: as the top cause. 3.5 % clears the largest (3.2 %); world 2's speed errors are 5–15 %, world
+#: 1's 4–8 %. A smaller speed error needs the vehicle's own axle geometry (or a detector pair).
+SPEED_EFFECT_MIN = 0.035
 
 
 class SpeedError(Cause):
@@ -64,7 +74,8 @@ class SpeedError(Cause):
         return replace(e, t_first=val.t_first - lag) if lag else e
 
     def significant(self, fit: Fit, opt, ev: dict | None = None, bands=None, ctx: Ctx | None = None) -> tuple[bool, str]:
-        return abs(fit.parameters["speed_factor"] - 1) > 0.01, "speed off by more than 1 %"
+        return (abs(fit.parameters["speed_factor"] - 1) > SPEED_EFFECT_MIN,
+                f"speed off by more than {100 * SPEED_EFFECT_MIN:g} % (below, the stated vehicle's axle geometry is not told apart)")
 
     def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
         """Speed factors on the same side of 1 and within SPEED_FACTOR_TOL of each other."""
