@@ -52,7 +52,9 @@ def runs_dir() -> Path:
 def run_case(case: seeds.Case, timeout: float) -> dict:
     d = generate.generate_case(case)
     out = runs_dir() / case.id
-    args = cli_args(d, out, "survey") + ["--option", "max_causes=1"]
+    # every cause's second fit, also those that may not be claimed on agreement (the table of
+    # --agreement reads whether their spurious fits agree)
+    args = cli_args(d, out, "survey") + ["--option", "max_causes=1", "--option", "agreement_all_causes=true"]
     env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
     t0 = time.perf_counter()
     row = {"id": case.id, "label": case.label, "causes": list(case.causes), "band": case.band,

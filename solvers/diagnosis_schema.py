@@ -40,6 +40,7 @@ class DiagnosisOptions(BaseModel):
     causes: list[str] = Field(default_factory=lambda: list(CAUSES), description="Causes to consider [-]")
     max_causes: int = Field(2, ge=1, le=4, description="Most causes combined in the extended model [-]")
     min_gain_pct: dict[str, float] = Field(default_factory=lambda: dict(MIN_GAIN_PCT), description="Smallest validated gain per cause [%]")
+    agreement_all_causes: bool = Field(False, description="Also fit the causes that may not be claimed on agreement (Cause.agreement_claims false: stiffness, damping, void, resonance) a second time on the validation data and record whether the two fits agree [-]: for the claim rule's calibration (benchmarks/calibrate_claims.py --agreement); off, those causes skip the second fit, which cannot change their claim")
     rail_beam: Literal["euler", "timoshenko"] = Field("euler", description="Rail beam theory of the surrogate [-]: 'euler' (Euler–Bernoulli, the default) or 'timoshenko' (shear and rotary inertia of the scenario's rail: its shear coefficient, G and area); see docs/diagnosis.md, 'Timoshenko rail'")
 
     @field_validator("min_gain_pct", mode="before")

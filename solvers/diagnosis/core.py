@@ -244,9 +244,12 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
     # below the gain threshold: the same cause fitted independently on the validation data.
     # Tested only where it could change the claim (effect test passed, gain positive but
     # short of the threshold): it costs a second fit of the candidate
-    if not row["claimed"] and sig and AGREEMENT_MIN_GAIN_PCT < row["gain_pct"] < row["min_gain_pct"]:
+    c = get(cause)
+    # a cause that may not be claimed on agreement skips the second fit (it cannot change the
+    # claim) unless the calibration asks for it (options.agreement_all_causes)
+    if (not row["claimed"] and sig and AGREEMENT_MIN_GAIN_PCT < row["gain_pct"] < row["min_gain_pct"]
+            and (c.agreement_claims or opt.agreement_all_causes)):
         row.update(_agreement(cause, fit, cal, val, base_val, opt))
-        c = get(cause)
         floor = AGREEMENT_MIN_GAIN_FRACTION * row["min_gain_pct"]
         if row["agreement"] and row["validation_fit_significant"] and other_ok and c.agreement_claims and row["gain_pct"] >= floor:
             row["claimed"], row["claim_basis"] = True, "agreement"
@@ -258,6 +261,7 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
         row.update({"agreement": None, "validation_fit_parameters": {}, "validation_fit_significant": None,
                     "agreement_reason": ("not tested: claimed on its gain" if row["claimed"] else
                                          "not tested: effect test failed" if not sig else
+                                         "not tested: " + c.agreement_note if not c.agreement_claims and AGREEMENT_MIN_GAIN_PCT < row["gain_pct"] < row["min_gain_pct"] else
                                          "not tested: validated gain not positive" if row["gain_pct"] <= AGREEMENT_MIN_GAIN_PCT else
                                          "not tested: gain at its threshold, the claim refused on the other view of the data")})
     # 1-σ parameter uncertainty, only for claimed rows (2p extra misfit evaluations each):

@@ -18,6 +18,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from solvers.diagnosis.causes import REGISTRY
@@ -206,3 +207,51 @@ def test_the_nominal_track_claims_nothing_on_agreement():
         assert r["claim_basis"] is None
         if r["cause"] in NO_AGREEMENT_CLAIMS and r["agreement"]:
             assert "not claimed on agreement" in r["agreement_reason"]
+
+
+# --------------------------------------------------------------------------- the second fit's cost
+def _rule_row(monkeypatch, cause, params, opt):
+    """``core._evaluate_fit`` of ``cause`` with its fit, the misfits and the effect test stubbed
+    (a validated gain of 5 %: positive, below every threshold, above half of the 5 % ones…
+    irrelevant here) — only the claim rule's branching runs. Returns (row, the causes whose
+    second fit ran)."""
+    from types import SimpleNamespace
+
+    from solvers.diagnosis import core
+    from solvers.diagnosis.causes.base import Cause
+    from solvers.diagnosis.model import Extension
+
+    ext = Extension(ballast_factor=0.7)
+    monkeypatch.setattr(core, "fit_cause", lambda c, ctx, base, ev: Fit(c, ext, dict(params)))
+    monkeypatch.setattr(core, "transfer", lambda fit, val, base: ext)
+    monkeypatch.setattr(Cause, "retune", lambda self, ctx, e: e)
+    monkeypatch.setattr(core, "misfit", lambda ctx, e, k: 0.95 if e == ext else 1.0)
+    monkeypatch.setattr(type(REGISTRY[cause]), "significant", lambda self, *a, **k: (True, "stub"))
+    ran = []
+
+    def fake_agreement(c, fit, cal, val, base_val, opt):
+        ran.append(c)
+        return {"agreement": False, "agreement_reason": "stub", "validation_fit_parameters": {},
+                "validation_fit_significant": False, "agreement_seconds": 0.0}
+    monkeypatch.setattr(core, "_agreement", fake_agreement)
+    ctx = SimpleNamespace(recs=[SimpleNamespace(bands=(np.array([20.0]), np.array([1000.0])))])
+    row = core._evaluate_fit(cause, ctx, ctx, Extension(), {}, opt)
+    return row, ran
+
+
+def test_a_cause_that_may_not_claim_on_agreement_skips_its_second_fit(monkeypatch):
+    """The second fit costs 19–56 s per case (world 2); for a cause whose agreement is no claim
+    basis (stiffness, damping, void, resonance) it cannot change the claim, so it runs only when
+    the calibration asks (options.agreement_all_causes). A cause that may claim on agreement
+    gets it by default."""
+    from solvers.diagnosis import DiagnosisOptions
+    P = {"ballast_stiffness_factor": 0.7}
+    row, ran = _rule_row(monkeypatch, "foundation_stiffness", P, DiagnosisOptions())
+    assert 0 < row["gain_pct"] < row["min_gain_pct"] and not row["claimed"]
+    assert ran == [] and row["agreement"] is None
+    assert row["agreement_reason"].startswith("not tested: not claimed on agreement"), row["agreement_reason"]
+    row, ran = _rule_row(monkeypatch, "foundation_stiffness", P, DiagnosisOptions(agreement_all_causes=True))
+    assert ran == ["foundation_stiffness"] and row["agreement"] is False
+    row, ran = _rule_row(monkeypatch, "speed_error", {"speed_factor": 1.1, "true_speed_m_s": 22.0},
+                         DiagnosisOptions(min_gain_pct={"speed_error": 50.0}))
+    assert ran == ["speed_error"], row["agreement_reason"]
