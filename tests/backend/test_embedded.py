@@ -127,7 +127,11 @@ def test_a_workers_end_datagram_wakes_the_long_poll_waiters_of_that_job_only():
             assert not other.done()
         finally:
             n.close()
-    asyncio.run(run())
+    # in a thread of its own: a browser test before it on the same xdist worker leaves
+    # playwright's event loop running in this thread (asyncio.run refuses to nest)
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(1) as ex:
+        ex.submit(asyncio.run, run()).result(timeout=30)
 
 
 def test_the_embedded_api_listens_for_the_workers_end_datagrams(quiet_app):
