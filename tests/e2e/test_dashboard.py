@@ -52,6 +52,9 @@ def wait_succeeded(page, timeout=JOB_TIMEOUT) -> list[float]:
         if "succeeded" in state:
             break
         time.sleep(0.1)
+    # the figures are appended and drawn one after another: every figure present being drawn
+    # says nothing of the next one; the result region is aria-busy until the last is drawn
+    page.wait_for_selector("#result[aria-busy='false']", timeout=timeout)
     page.wait_for_selector("#result .plot.plotted", timeout=timeout)
     page.wait_for_function("() => [...document.querySelectorAll('#result .plot')].every(p => p.classList.contains('plotted') || p.querySelector('.error'))")
     seen.append(float(page.inner_text("#job-percent").replace("%", "")))

@@ -46,10 +46,15 @@ export async function jobView(main, { params }) {
       bar.value = 1; pct.textContent = "100 %";
       announce(`Job ${j.name || j.id} finished.`);
       resultBox.replaceChildren(el("p", {}, "Loading the result…"));
+      // aria-busy while the result's figures are drawn one after another (assistive technology
+      // waits for the region; the browser tests wait for it too)
+      resultBox.setAttribute("aria-busy", "true");
       try {
         await renderResult(resultBox, j, await api.result(j.id));
       } catch (err) {
         resultBox.replaceChildren(el("div", { class: "error", role: "alert" }, `Could not load the result: ${err.message}`));
+      } finally {
+        resultBox.setAttribute("aria-busy", "false");
       }
     }
   };
