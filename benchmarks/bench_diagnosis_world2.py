@@ -270,21 +270,24 @@ def write_doc(section: str, text: str):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--set", choices=["t", "h"], help="tuning (t) or held-out (h)")
+    ap.add_argument("--set", choices=["t", "h", "v"], help="tuning (t), held-out (h) or second held-out (v)")
     ap.add_argument("--only", help="case id or id prefix")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--flags", choices=FLAG_SETS, default="current")
     ap.add_argument("--timeout", type=float, default=900.0, help="per diagnosis [s]")
     ap.add_argument("--no-doc", action="store_true", help="do not write docs/diagnosis_world2.md")
+    ap.add_argument("--runs", type=Path, default=None,
+                    help="folder of the runs and their rows.json (default: the cache's runs/<flags>); "
+                         "give each concurrent bench its own, since rows.json has one writer")
     ap.add_argument("--report-only", action="store_true",
                     help="rebuild the tables from the flag set's stored rows.json (no run)")
     a = ap.parse_args(argv)
     if not a.set and not a.only:
-        ap.error("give --set t|h or --only ID")
+        ap.error("give --set t|h|v or --only ID")
     cases = seeds.select(a.only, a.set)
     if not cases:
         ap.error(f"no case matches --only {a.only!r} --set {a.set!r}")
-    runs = generate.cache_root() / "runs" / a.flags
+    runs = a.runs if a.runs is not None else generate.cache_root() / "runs" / a.flags
     runs.mkdir(parents=True, exist_ok=True)
     if a.report_only:
         store = runs / "rows.json"
@@ -314,7 +317,7 @@ def main(argv=None) -> int:
         store.write_text(json.dumps(merged, indent=1, default=str))
     sets = {c.id[0] for c in cases}
     for s in sorted(sets):
-        name = {"t": "tuning", "h": "held-out"}[s]
+        name = {"t": "tuning", "h": "held-out", "v": "second held-out"}[s]
         stamp = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
         if not partial:                    # the whole set ran
             rr = [r for r in rows if r["id"].startswith(s + "-")]

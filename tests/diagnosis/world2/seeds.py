@@ -1,9 +1,12 @@
-"""The cases of world 2: a TUNING set (``t-``) and a HELD-OUT set (``h-``).
+"""The cases of world 2: a TUNING set (``t-``), a HELD-OUT set (``h-``) and a SECOND HELD-OUT set (``v-``).
 
 Every case is one hidden cause (a catalogue cause of ``solvers.diagnosis.inputs.CAUSES``),
 ``none`` (a control), an outside-catalogue effect (truth: ``unexplained``) or two catalogue
 causes at once (``combined``). Per catalogue cause: 3 tuning cases (one per speed band) and 6
-held-out cases (three speed bands × with/without a survey). Everything else about a case
+held-out cases (three speed bands × with/without a survey). Every ``h-`` case had been run by the
+end of 2026-12-17, so the ``v-`` set (added 2026-12-18, never run before its first benchmark) is a
+fresh held-out sample: per catalogue cause one case per speed band, with and without a survey in
+turn; three controls, one case of each outside effect, three combined pairs. Everything else about a case
 (parameters, sample rate, units, sign conventions, wheel detector, car types, site) is drawn
 from a generator seeded by the case id, so a case is reproducible from its id alone.
 
@@ -73,6 +76,16 @@ def _cases() -> list[Case]:
         out.append(Case(f"t-combined-{i}", pair, ["mid", "high"][i], i == 0))
     for i, pair in enumerate(COMBINED[2:]):
         out.append(Case(f"h-combined-{i}", pair, list(BANDS)[i % 3], i % 2 == 0))
+    # the second held-out set: its ids seed new draws of every parameter
+    for k, c in enumerate(CATALOGUE):
+        for i, band in enumerate(BANDS):
+            out.append(Case(f"v-{c}-{i}", (c,), band, (i + k) % 2 == 0))
+    for i, (band, sv) in enumerate([("low", True), ("mid", False), ("high", True)]):
+        out.append(Case(f"v-none-{i}", (), band, sv))
+    for j, c in enumerate(OUTSIDE):
+        out.append(Case(f"v-{c}-0", (c,), list(BANDS)[j], j % 2 == 1))
+    for i, pair in enumerate([COMBINED[0], COMBINED[3], COMBINED[5]]):
+        out.append(Case(f"v-combined-{i}", pair, list(BANDS)[(i + 1) % 3], i % 2 == 1))
     return out
 
 
@@ -82,7 +95,7 @@ BY_ID = {c.id: c for c in CASES}
 
 def select(only: str | None = None, set_: str | None = None) -> list[Case]:
     """Cases whose id starts with ``only`` (an id or a prefix such as 'h-' or 't-wheel'; several
-    separated by commas), in set t or h."""
+    separated by commas), in set t, h or v."""
     cs = CASES
     if set_:
         cs = [c for c in cs if c.id.startswith(set_.rstrip("-") + "-")]
