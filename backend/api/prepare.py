@@ -71,6 +71,13 @@ def non_finite(obj: Any, path: list, out: Optional[list] = None, limit: int = 10
         elif isinstance(o, dict):
             stack.extend((v, p + [k]) for k, v in reversed(list(o.items())))
         elif isinstance(o, list):
+            try:  # a record of numbers: one pass in C. A NaN or an infinite item makes the sum
+                # non-finite, so a finite sum clears every item; anything else (an overflowing
+                # sum, items that are not numbers) takes the item-by-item look below
+                if o and math.isfinite(sum(o, 0.0)):
+                    continue
+            except (TypeError, OverflowError):
+                pass
             if o and all(type(x) is float or type(x) is int for x in o):  # a record: one fast pass
                 if not all(math.isfinite(x) for x in o):
                     out.extend(p + [i] for i, x in enumerate(o) if not math.isfinite(x))

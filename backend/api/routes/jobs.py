@@ -178,8 +178,15 @@ RESULT_ERRORS = {**NOT_FOUND, 409: err("the job has no result (not succeeded, or
 
 
 @router.get("/{job_id}/result", response_model=ResultOut, responses=RESULT_ERRORS)
-def result(request: Request, job_id: str = JobId, user: User = Depends(current_user),
-           store: Store = Depends(get_store)) -> ResultOut:
+async def result(request: Request, job_id: str = JobId, user: User = Depends(current_user),
+                 store: Store = Depends(get_store)) -> ResultOut:
+    # ``async`` with the database and file work in one thread: as a plain ``def`` route FastAPI
+    # ran the route in its thread pool and then, in a second round trip, the response model's
+    # validation too (two hand-overs each way on every job's path instead of one)
+    return await asyncio.to_thread(_result_out, store, request, job_id, user)
+
+
+def _result_out(store: Store, request: Request, job_id: str, user: User) -> ResultOut:
     f = ResultFiles(_result_dir(store, request, job_id, user))
     try:
         r = f.result
