@@ -264,11 +264,10 @@ class Store:
                 return []
         oldest = select(Job.id).where(*ready).order_by(Job.created_at, Job.id).limit(n).scalar_subquery()
         key = "job-" + Job.id + "-" + cast(Job.dispatches + 1, String)
-        with self.Session.begin() as s:
-            rows = s.execute(update(Job).where(Job.id.in_(oldest), *ready)
+        with self.engine.begin() as c:  # a connection, not a Session: one statement, no objects
+            rows = c.execute(update(Job).where(Job.id.in_(oldest), *ready)
                              .values(dispatches=Job.dispatches + 1, engine_key=key, message="dispatched to the engine")
-                             .returning(Job.id, Job.engine_key, Job.created_at)
-                             .execution_options(synchronize_session=False)).all()
+                             .returning(Job.id, Job.engine_key, Job.created_at)).all()
         return [(r[0], r[1]) for r in sorted(rows, key=lambda r: (r[2], r[0]))]
 
     #: What the engine's periodic looks read of a job (rows with these attributes, not ORM
@@ -450,8 +449,8 @@ class Store:
             vals["metrics"] = {str(k): _finite_or_none(v) for k, v in metrics.items()}
         if result_dir is not None:
             vals["result_dir"] = result_dir
-        with self.Session.begin() as s:
-            r = s.execute(update(Job).where(Job.id == job_id, Job.engine_key == key, Job.state == "running")
+        with self.engine.begin() as c:  # a connection, not a Session: one statement, no objects
+            r = c.execute(update(Job).where(Job.id == job_id, Job.engine_key == key, Job.state == "running")
                           .values(**vals))
             return r.rowcount == 1
 
