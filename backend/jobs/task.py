@@ -59,8 +59,66 @@ def _event(name: str):
         return None
 
 
+class _Beats:
+    """One heartbeat thread per worker process for every job it runs (:class:`_Monitor`).
+
+    A thread per job cost two thread hand-overs before the job could start (``Thread.start``
+    waits until the new thread runs) and a wake-up at its end; on the loaded 2-core machine
+    each of them waited for a core (10-15 ms each in a profile at load 20). This thread
+    starts once, beats each registered job when its interval is due (the first beat one
+    interval after the job's start, as before) and sleeps until the next one is due (1 s when
+    there is none); registering or removing a job wakes it only when the job is due sooner
+    than it would wake anyway."""
+
+    IDLE = 1.0
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._due: dict["_Monitor", float] = {}
+        self._wake = threading.Event()
+        self._next_wake = 0.0  # when the thread will look next (monotonic clock)
+        self._thread: Optional[threading.Thread] = None
+
+    def add(self, mon: "_Monitor") -> None:
+        due = time.monotonic() + mon.interval
+        with self._lock:
+            self._due[mon] = due
+            if self._thread is None or not self._thread.is_alive():
+                self._next_wake = due
+                self._thread = threading.Thread(target=self._loop, daemon=True, name="heartbeats")
+                self._thread.start()
+                return
+            wake = due < self._next_wake
+        if wake:
+            self._wake.set()
+
+    def remove(self, mon: "_Monitor") -> None:
+        with self._lock:
+            self._due.pop(mon, None)
+
+    def _loop(self) -> None:
+        while True:
+            now = time.monotonic()
+            with self._lock:
+                due = [m for m, t in self._due.items() if t <= now]
+                for m in due:
+                    self._due[m] = now + m.interval
+            for m in due:
+                m.beat()
+            with self._lock:
+                now = time.monotonic()
+                self._next_wake = min(self._due.values(), default=now + self.IDLE)
+                self._wake.clear()
+                delay = max(0.0, self._next_wake - now)
+            self._wake.wait(delay)
+
+
+_BEATS = _Beats()
+
+
 class _Monitor:
-    """Heartbeat thread + the progress callback handed to the solver."""
+    """The heartbeat (the worker's one heartbeat thread, :class:`_Beats`) and the progress
+    callback handed to the solver."""
 
     def __init__(self, store: Store, job_id: str, key: str, interval: float):
         self.store, self.job_id, self.key, self.interval = store, job_id, key, interval
@@ -68,17 +126,11 @@ class _Monitor:
         self.message: Optional[str] = "running"
         self.cancelled = False
         self.lost = False
-        self._stop = threading.Event()
         self._event = _event(f"cancel-{job_id}")
         # the claim has just read the cancel flag: the first look at the Event (a round trip
         # to the scheduler) can wait its 0.5 s like every later one, off the job's start
         self._event_checked = time.monotonic()
-        self._thread = threading.Thread(target=self._loop, daemon=True, name=f"heartbeat-{job_id}")
-        self._thread.start()
-
-    def _loop(self) -> None:
-        while not self._stop.wait(self.interval):
-            self.beat()
+        _BEATS.add(self)
 
     def beat(self) -> None:
         try:
@@ -110,7 +162,7 @@ class _Monitor:
         self.check()
 
     def stop(self) -> None:
-        self._stop.set()
+        _BEATS.remove(self)
 
 
 def _part_progress(job_id: str):
@@ -239,7 +291,7 @@ def execute_job(job_id: str, key: str, cfg: dict, max_attempts: int = 3) -> str:
                          error=f"{type(exc).__name__}: {exc}\n{tb}")
             state = "failed"
         if state != "skipped":
-            notify_end(cfg, job_id)  # before the heartbeat thread is woken to stop: it would compete for the GIL
+            notify_end(cfg, job_id)
         return state
     finally:
         mon.stop()

@@ -10,6 +10,7 @@ import json
 import math
 import random
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -109,3 +110,50 @@ def test_non_finite_finds_what_the_walk_found(seed):
     doc = {"a": _doc(rng), "b": [_doc(rng) for _ in range(3)], "big": [1e308, 1e308, 1.0],
            "flags": [True, False] * 40}
     assert non_finite(doc, ["body"]) == _non_finite_reference(doc, ["body"])
+
+
+class _FakeStore:
+    def __init__(self, cancel_after: int = 10**9):
+        self.calls: list[tuple[str, float]] = []
+        self.cancel_after = cancel_after
+
+    def beat(self, job_id, key, fraction, message):
+        self.calls.append((job_id, time.monotonic()))
+        return True, len(self.calls) >= self.cancel_after
+
+
+def test_one_heartbeat_thread_beats_every_job_on_its_interval():
+    """The worker's shared heartbeat thread (one per process, not one per job): each job's
+    first beat one interval after its start, then every interval; a stopped job gets no more
+    beats; the cancel flag a beat reads reaches the job's check."""
+    import threading
+
+    from backend.jobs.task import Cancelled, _Monitor
+    store = _FakeStore()
+    n0 = threading.active_count()
+    t0 = time.monotonic()
+    a = _Monitor(store, "a", "job-a-1", 0.2)
+    b = _Monitor(store, "b", "job-b-1", 0.05)  # due sooner than the thread's next look: wakes it
+    time.sleep(0.45)
+    b.stop()
+    nb = sum(1 for j, _ in store.calls if j == "b")
+    time.sleep(0.3)
+    a.stop()
+    beats_a = [t - t0 for j, t in store.calls if j == "a"]
+    beats_b = [t - t0 for j, t in store.calls if j == "b"]
+    assert beats_a and beats_a[0] >= 0.2 - 1e-3  # not before its interval
+    assert 2 <= len(beats_a) <= 5, beats_a  # ~0.2, 0.4, 0.6 (0.75 s in all)
+    assert beats_b[0] >= 0.05 - 1e-3 and nb >= 3, beats_b
+    assert len(beats_b) == nb  # none after stop
+    assert threading.active_count() <= max(n0, 1) + 1  # one thread for both jobs
+    cstore = _FakeStore(cancel_after=1)
+    c = _Monitor(cstore, "c", "job-c-1", 0.05)
+    try:
+        deadline = time.monotonic() + 5
+        while not cstore.calls and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(0.01)
+        with pytest.raises(Cancelled):
+            c.check()
+    finally:
+        c.stop()
