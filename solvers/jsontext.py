@@ -28,9 +28,6 @@ import numpy as np
 
 #: Lists shorter than this are left to the encoder (a look-up would cost more than it saves).
 MIN_ITEMS = 64
-#: Lists longer than this are left to the encoder too: a measured record inline (millions of
-#: samples) would be copied to an array for its key and then not fit the memo anyway.
-MAX_ITEMS = 200_000
 #: Most characters of remembered text, all entries together (LRU beyond it).
 MEMO_CHARS = 16 * 2**20
 
@@ -63,7 +60,7 @@ def _list_text(items: list, item_sep: str, allow_nan: bool) -> str:
 
 
 def _is_float_list(o: list) -> bool:
-    return MIN_ITEMS <= len(o) <= MAX_ITEMS and set(map(type, o)) == {float}
+    return len(o) >= MIN_ITEMS and set(map(type, o)) == {float}
 
 
 def dumps(obj: Any, *, sort_keys: bool = False, separators: tuple[str, str] | None = None,

@@ -71,14 +71,6 @@ def test_memo_tells_negative_zero_and_int_items_apart():
     assert jsontext.memo_stats()["hits"] == s0["hits"] + 1  # a list seen before is not formatted again
 
 
-def test_a_list_too_long_for_the_memo_is_left_to_the_encoder():
-    big = [0.5] * (jsontext.MAX_ITEMS + 1)
-    s0 = jsontext.memo_stats()
-    assert jsontext.dumps({"data": big}) == json.dumps({"data": big})
-    s1 = jsontext.memo_stats()
-    assert (s1["hits"], s1["misses"]) == (s0["hits"], s0["misses"])
-
-
 def test_dumps_refuses_nan_like_json_when_not_allowed():
     with pytest.raises(ValueError):
         jsontext.dumps({"x": [1.0] * 99 + [float("nan")]}, allow_nan=False)
