@@ -469,10 +469,7 @@ def __getattr__(name: str):
 
 
 def canonical_json(model: BaseModel) -> str:
-    """Sorted keys, no spaces: the text the scenario hash is taken of (:func:`solvers.jsontext.dumps`
-    gives ``json.dumps``'s text exactly, with long float lists' text remembered)."""
-    from .jsontext import dumps
-    return dumps(model.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    return json.dumps(model.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
 
 
 def scenario_schema() -> dict:

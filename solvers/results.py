@@ -20,7 +20,6 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, RootModel, computed_field, model_validator
 
 import solvers
-from solvers import jsontext
 from solvers.diagnosis_report import DiagnosisReport
 from solvers.timeseries import ProcessingStep  # the one definition; re-exported here for the analyses
 
@@ -293,7 +292,7 @@ class Result(BaseModel):
         for prefix, suffix, name, write in (
                 (".arrays.", ".npz", "arrays.npz", lambda fh: np.savez_compressed(fh, **self.arrays)),
                 (".manifest.", ".json", "manifest.json",
-                 lambda fh: fh.write(jsontext.dumps(self.manifest(), allow_nan=True).encode()))):
+                 lambda fh: fh.write(json.dumps(self.manifest(), allow_nan=True).encode()))):
             fd, tmp = tempfile.mkstemp(dir=d, prefix=prefix, suffix=suffix)
             try:
                 with os.fdopen(fd, "wb") as fh:
