@@ -192,13 +192,16 @@ def test_a_cause_below_its_gain_threshold_is_claimed_on_agreement(cause):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("diagnosis-control")     # test_diagnosis.CONTROL_GROUP: the run is shared
 def test_the_nominal_track_claims_nothing_on_agreement():
-    """The control (world 1, nominal track, seed 1 as test_control_reports_none), every
-    candidate fitted with the catalogue's thresholds: the candidates whose effect test passed
-    with a positive gain below the threshold are refitted on the second passage, and none is
-    claimed, on either basis (measured: the corrugation, the only one tested, 180 and 26 mm)."""
-    import truth_world as tw
-    res = _diagnose_world1(tw.Hidden(), seed=1)
+    """The control (world 1, nominal track, seed 1), every candidate fitted with the
+    catalogue's thresholds: the candidates whose effect test passed with a positive gain below
+    the threshold are refitted on the second passage, and none is claimed, on either basis
+    (measured: the corrugation, the only one tested, 180 and 26 mm). The run is
+    test_control_reports_none's (test_diagnosis.control_run: the same input and options as
+    ``_diagnose_world1(Hidden(), seed=1)``), diagnosed once for both."""
+    from test_diagnosis import control_run
+    res = control_run()
     rows = res.info["rounds"][0]
     assert not [r["cause"] for r in rows if r["claimed"]], [(r["cause"], r["claim_basis"], r["agreement_reason"]) for r in rows]
     assert res.info["causes"] == ["none"]

@@ -33,9 +33,11 @@ from solvers.diagnosis.inputs import MeasuredPassage  # noqa: E402
 PARAM_SEED = 2026
 
 #: each test diagnoses a truth world of its own (30-90 s): one xdist group per test (tests/conftest.py),
-#: except the two reading the shared two-round void run (xdist_group "diagnosis-void")
+#: except the two reading the shared two-round void run (xdist_group "diagnosis-void") and the
+#: two reading the shared control run (xdist_group "diagnosis-control", with test_agreement.py)
 XDIST_PER_TEST = True
 _VOID_GROUP = pytest.mark.xdist_group("diagnosis-void")
+CONTROL_GROUP = pytest.mark.xdist_group("diagnosis-control")
 
 
 def draw(cause: str, rng: np.random.Generator) -> tw.Hidden:
@@ -149,6 +151,16 @@ def _void_two_rounds():
     return hidden, _RUNS[cause]
 
 
+def control_run():
+    """The control: the nominal track (no hidden cause), seed 1, both speeds, one round. Shared
+    by test_control_reports_none and test_agreement.py's
+    test_the_nominal_track_claims_nothing_on_agreement, which diagnose the same input with the
+    same options (one diagnosis, not two: both carry CONTROL_GROUP, so they share a worker)."""
+    if "none" not in _RUNS:
+        _RUNS["none"] = run_case("none", tw.Hidden(), seed=1)
+    return _RUNS["none"]
+
+
 #: Causes the random-roughness comparison of issue 10 does not yet find in world 1 (with its
 #: 10 mm survey), as measured on this code: strict, so a fix turns them red until removed.
 #: foundation_stiffness: found, but the factor runs to the 0.2 bound (true 0.36); the
@@ -194,8 +206,9 @@ def test_hidden_cause_is_found(cause):
 
 
 @pytest.mark.slow
+@CONTROL_GROUP
 def test_control_reports_none():
-    res = run_case("none", tw.Hidden(), seed=1)
+    res = control_run()
     assert res.info["causes"] == [NONE], res.info["summary"]
     assert res.info["top_cause"] == NONE
     assert not res.info["accepted"]
