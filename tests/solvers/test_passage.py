@@ -84,14 +84,14 @@ def test_quasi_static_passage_is_low_frequency_and_attenuates_with_depth(solares
     assert peaks[0] > 3 * peaks[1] > 3 * 2 * peaks[2] > 0
 
 
-def test_dynamic_part_is_linear_in_the_rail_profile(solares):
+def test_dynamic_part_is_linear_in_the_rail_profile(solares, result):
     # quarter car and layered model are linear: doubling the profile doubles the harmonic
     # loads and so the dynamic part of the response, a(2z) − a(0) = 2·(a(z) − a(0))
     z = np.asarray(solares.rail_profile.elevation)
     x = solares.rail_profile.position
     prof = lambda c: {"rail_profile": {"position": x, "elevation": (c * z).tolist()}}  # noqa: E731
     a0 = run_passage(with_changes(solares, prof(0.0))).arrays["acc_sleeper"]
-    a1 = run_passage(solares).arrays["acc_sleeper"]
+    a1 = result.arrays["acc_sleeper"]         # run_passage(solares): the module's run
     a2 = run_passage(with_changes(solares, prof(2.0))).arrays["acc_sleeper"]
     d1, d2 = a1 - a0, a2 - a0
     assert np.abs(d1).max() > 0.05 * np.abs(a0).max()  # the profile matters at all
@@ -99,14 +99,12 @@ def test_dynamic_part_is_linear_in_the_rail_profile(solares):
 
 
 # --------------------------------------------------------------------------- issue 14: padding per depth, warnings in the result
-def test_auto_padding_is_converged_at_every_depth_on_the_solares_loads():
+def test_auto_padding_is_converged_at_every_depth_on_the_solares_loads(solares, result):
     # benchmarks/padding_convergence.py: with one estimate normalised by the largest peak the padding stopped at
     # 24 m and the 0.2 m / 0.5 m peaks were 2.4 % / 3.1 % low (attenuation 11.5 % / 31.9 % instead of 8.8 % / 29.4 %)
     import solvers.ground.moving as moving
-    from solvers.passage import run_passage
-    from solvers.presets import get_preset
-    s = get_preset("solares-feve")
-    auto = run_passage(s)
+    s = solares
+    auto = result                               # run_passage(solares) with the automatic padding: the module's run
     orig = moving.moving_load_response
     try:
         moving.moving_load_response = lambda *a, **kw: orig(*a, **{**kw, "pad_length": 400.0})
