@@ -29,11 +29,20 @@ install: $(BIN)/trackvib
 run: install
 	$(BIN)/trackvib serve
 
+# The browser tests drive Debian's chromium-headless-shell (the old headless mode, what Playwright
+# itself runs headless: less CPU per page than the full chromium, tests/e2e/conftest.py) and fall
+# back to Debian's chromium where the shell cannot be installed.
 install-test: install
 	@command -v chromium >/dev/null 2>&1 || { \
 	  echo "installing Debian's chromium for the browser tests"; \
 	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq chromium; \
 	  else sudo apt-get update -qq && sudo apt-get install -y -qq chromium; fi; }
+	@command -v chromium-headless-shell >/dev/null 2>&1 || { \
+	  echo "installing Debian's chromium-headless-shell for the browser tests"; \
+	  SUDO=; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
+	  $$SUDO apt-get install -y -qq chromium-headless-shell 2>/dev/null || \
+	  { $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq chromium-headless-shell; } || \
+	  echo "no chromium-headless-shell: the browser tests drive chromium"; }
 
 # The suite writes no screenshots (tests/e2e/conftest.py SCREENSHOTS: no test reads them, and
 # with the resizes to their widths they cost 53 CPU-s of the browser tests' 384); `make screenshots` writes them.

@@ -1,6 +1,7 @@
 """Fixtures of the browser tests: the real service (``trackvib serve`` as a uvicorn
 subprocess on a free loopback port with a temporary data directory) and Debian's chromium
-driven by Playwright (never a downloaded browser)."""
+driven by Playwright (never a downloaded browser): its old headless mode
+(chromium-headless-shell, ``chromium_executable``) where installed."""
 from __future__ import annotations
 
 import functools
@@ -122,10 +123,30 @@ def service(tmp_path_factory):
         s.stop()
 
 
+def chromium_executable() -> str | None:
+    """The browser the tests drive: ``TRACKVIB_E2E_CHROMIUM`` (a command or path) if set, else
+    Debian's chromium-headless-shell where installed (``make install-test`` installs it), else
+    Debian's chromium.
+
+    The headless shell is the same engine and version (both 156.0.8078.149 from Debian's
+    chromium source; WebGL on the same SwiftShader) in the old headless mode, the one Playwright
+    runs when it drives its own Chromium headless; the full chromium runs its new headless mode,
+    the whole browser without a window. The browser is the largest CPU cost of the suite
+    (~245 CPU-s over the browser tests). Measured with TRACKVIB_TEST_TIMELINE on the seven
+    tests of the e2e-b group that were not the last of a worker (test + child CPU, the service's
+    jobs included, nice 10, load 13-22): 162.0 CPU-s with chromium, 138.5 with the shell
+    (test_job_page_band_levels_with_a_weighting 7.6 -> 6.7, test_laser_record_upload_and_form
+    18.6 -> 15.9, the measured-vs-predicted test 66.8 -> 50.1)."""
+    name = os.environ.get("TRACKVIB_E2E_CHROMIUM")
+    if name:
+        return shutil.which(name)
+    return shutil.which("chromium-headless-shell") or shutil.which("chromium")
+
+
 @pytest.fixture(scope="session")
 def browser():
     from playwright.sync_api import sync_playwright
-    exe = shutil.which("chromium")
+    exe = chromium_executable()
     assert exe, "Debian's chromium is not installed (apt-get install chromium); the tests never download a browser"
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=exe, args=["--no-sandbox", "--disable-gpu", "--disable-background-networking"])
