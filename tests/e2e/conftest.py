@@ -132,11 +132,14 @@ def chromium_executable() -> str | None:
     chromium source; WebGL on the same SwiftShader) in the old headless mode, the one Playwright
     runs when it drives its own Chromium headless; the full chromium runs its new headless mode,
     the whole browser without a window. The browser is the largest CPU cost of the suite
-    (~245 CPU-s over the browser tests). Measured with TRACKVIB_TEST_TIMELINE on the seven
-    tests of the e2e-b group that were not the last of a worker (test + child CPU, the service's
-    jobs included, nice 10, load 13-22): 162.0 CPU-s with chromium, 138.5 with the shell
-    (test_job_page_band_levels_with_a_weighting 7.6 -> 6.7, test_laser_record_upload_and_form
-    18.6 -> 15.9, the measured-vs-predicted test 66.8 -> 50.1)."""
+    (~245 CPU-s over the browser tests). Measured with TRACKVIB_TEST_TIMELINE, test + child CPU
+    (the service's jobs included), nice 10, load 13-22, over the 25 browser tests that were not
+    the last of a worker (whose children are lost at teardown): e2e-a 260.7 CPU-s with chromium,
+    223.7 with the shell (18 tests; test_forms_ui's four 27.7 -> 15.9, test_jobs_ui 10.0 -> 4.0);
+    e2e-b 162.0 -> 138.5 (7 tests); together 422.7 -> 362.2 (-14 %). The gain is in the pages'
+    life (contexts, navigation, forms): a page drawing eight 40 000-point figures in four fresh
+    contexts costs about the same in both (47.7 / 47.2 CPU-s with chromium, 47.1 / 44.9 with
+    the shell)."""
     name = os.environ.get("TRACKVIB_E2E_CHROMIUM")
     if name:
         return shutil.which(name)
@@ -194,6 +197,15 @@ def page(browser, service, monkeypatch):
     yield pg
     ctx.close()
     assert not errors, f"JavaScript errors on the page: {errors}"
+
+
+def settle(page, ms: float) -> None:
+    """Give the page ``ms`` to settle (Plotly's relayout after a resize, a job's progress to
+    show) before a screenshot that follows; without screenshots it waits for nothing: what it
+    settles is only photographed, no check reads it. The waits at the end of a test stay plain
+    waits (they also give a late JavaScript error the time to reach the ``page`` fixture's check)."""
+    if SCREENSHOTS:
+        page.wait_for_timeout(ms)
 
 
 def shot(page, name: str, full_page: bool = True) -> Path:

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from tests.e2e.conftest import SHOTS, shot
+from tests.e2e.conftest import SHOTS, settle, shot
 
 pytestmark = pytest.mark.e2e
 
@@ -115,7 +115,7 @@ def test_landing_one_click_runs_default_preset_and_shows_every_plot(page, servic
     btn.click()
     page.wait_for_url("**/#/job/*")
     page.wait_for_selector("#job-progress")
-    time.sleep(1.5)
+    settle(page, 1500)
     shot(page, "02-progress", full_page=False)
     seen = wait_succeeded(page)
     assert seen[-1] == 100.0 and page.get_attribute("#job-progress", "value") == "1"

@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from tests.e2e.conftest import SHOT_WIDTHS, SHOTS, shot
+from tests.e2e.conftest import SHOT_WIDTHS, SHOTS, settle, shot
 from tests.e2e.test_dashboard import plots, scenario, submit, wait_succeeded
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
@@ -76,7 +76,7 @@ def test_measured_against_predicted_aligned_with_residual_rmsd_spectra_and_bands
     assert len(heights) == 12 and min(heights) >= 100, heights
     for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
-        page.wait_for_timeout(400)
+        settle(page, 400)
         page.locator("#plot-force").locator("xpath=..").screenshot(path=str(SHOTS / f"22-force-panels-{w}.png"))
         page.locator("#derived-spectra").screenshot(path=str(SHOTS / f"23-time-domain-spectra-{w}.png"))
     page.set_viewport_size({"width": 1280, "height": 900})
@@ -107,7 +107,7 @@ def test_measured_against_predicted_aligned_with_residual_rmsd_spectra_and_bands
     assert r > 100
     for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
-        page.wait_for_timeout(400)
+        settle(page, 400)
         page.locator("#mvp").screenshot(path=str(SHOTS / f"20-measured-vs-predicted-{w}.png"))
     page.set_viewport_size({"width": 1280, "height": 900})
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from backend.client import metric_values
-from tests.e2e.conftest import SHOT_WIDTHS, SHOTS, shot
+from tests.e2e.conftest import SHOT_WIDTHS, SHOTS, settle, shot
 from tests.e2e.test_dashboard import plots, wait_succeeded
 
 pytestmark = pytest.mark.e2e
@@ -23,7 +23,7 @@ def test_rig_form_run_and_plots(page, service):
     page.locator("[data-path='analysis.duration'] input").fill("2")
     for w in SHOT_WIDTHS:
         page.set_viewport_size({"width": w, "height": 900})
-        page.wait_for_timeout(800)
+        settle(page, 800)
         page.locator("[data-path='analysis.alpha']").scroll_into_view_if_needed()
         shot(page, f"rig-form-{w}", full_page=False)
     page.click("#submit")

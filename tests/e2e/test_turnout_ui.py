@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.e2e.conftest import SHOT_WIDTHS, SHOTS, shot
+from tests.e2e.conftest import SHOT_WIDTHS, SHOTS, settle, shot
 from tests.e2e.test_dashboard import plots, wait_succeeded
 
 pytestmark = pytest.mark.e2e
@@ -37,7 +37,7 @@ def test_turnout_impact_and_modes_plots(page, service):
     assert "speed" in " ".join(vz["titles"].values()).lower()
     assert "measurement vs TrackVib [dB]" in page.locator("#result").text_content()  # the dB table (folded section)
     page.set_viewport_size({"width": SHOT_WIDTHS[0], "height": 900})  # 1440 with screenshots
-    page.wait_for_timeout(1200)
+    settle(page, 1200)
     shot(page, "turnout-impact-result-1440")
     for g in ("impact_velocity", "accelerogram"):
         page.locator(f"#plot-{g}").first.screenshot(path=str(SHOTS / f"turnout-{g}-1440.png"))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from backend.client import metric_values
-from tests.e2e.conftest import SHOT_WIDTHS, SHOTS, shot
+from tests.e2e.conftest import SHOT_WIDTHS, SHOTS, settle, shot
 from tests.e2e.test_dashboard import plots, wait_succeeded
 
 pytestmark = pytest.mark.e2e
@@ -25,7 +25,7 @@ def test_vehicle_dynamics_form_run_and_plots(page, service):
     assert page.locator("[data-path='analysis.vehicle.primary.ky'] .unit").evaluate(unit) == "N/m"
     page.locator("[data-path='analysis.distance'] input").fill("16")
     page.set_viewport_size({"width": SHOT_WIDTHS[0], "height": 900})  # 1440 with screenshots
-    page.wait_for_timeout(800)
+    settle(page, 800)
     page.locator("[data-path='analysis.distance']").scroll_into_view_if_needed()
     shot(page, "vehicle-dynamics-form-1440", full_page=False)
     page.click("#submit")
