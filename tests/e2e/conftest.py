@@ -1,6 +1,7 @@
 """Fixtures of the browser tests: the real service (``trackvib serve`` as a uvicorn
 subprocess on a free loopback port with a temporary data directory) and Debian's chromium
-driven by Playwright (never a downloaded browser)."""
+driven by Playwright (never a downloaded browser): its old headless mode
+(chromium-headless-shell, ``chromium_executable``) where installed."""
 from __future__ import annotations
 
 import functools
@@ -122,10 +123,33 @@ def service(tmp_path_factory):
         s.stop()
 
 
+def chromium_executable() -> str | None:
+    """The browser the tests drive: ``TRACKVIB_E2E_CHROMIUM`` (a command or path) if set, else
+    Debian's chromium-headless-shell where installed (``make install-test`` installs it), else
+    Debian's chromium.
+
+    The headless shell is the same engine and version (both 156.0.8078.149 from Debian's
+    chromium source; WebGL on the same SwiftShader) in the old headless mode, the one Playwright
+    runs when it drives its own Chromium headless; the full chromium runs its new headless mode,
+    the whole browser without a window. The browser is the largest CPU cost of the suite
+    (~245 CPU-s over the browser tests). Measured with TRACKVIB_TEST_TIMELINE, test + child CPU
+    (the service's jobs included), nice 10, load 13-22, over the 25 browser tests that were not
+    the last of a worker (whose children are lost at teardown): e2e-a 260.7 CPU-s with chromium,
+    223.7 with the shell (18 tests; test_forms_ui's four 27.7 -> 15.9, test_jobs_ui 10.0 -> 4.0);
+    e2e-b 162.0 -> 138.5 (7 tests); together 422.7 -> 362.2 (-14 %). The gain is in the pages'
+    life (contexts, navigation, forms): a page drawing eight 40 000-point figures in four fresh
+    contexts costs about the same in both (47.7 / 47.2 CPU-s with chromium, 47.1 / 44.9 with
+    the shell)."""
+    name = os.environ.get("TRACKVIB_E2E_CHROMIUM")
+    if name:
+        return shutil.which(name)
+    return shutil.which("chromium-headless-shell") or shutil.which("chromium")
+
+
 @pytest.fixture(scope="session")
 def browser():
     from playwright.sync_api import sync_playwright
-    exe = shutil.which("chromium")
+    exe = chromium_executable()
     assert exe, "Debian's chromium is not installed (apt-get install chromium); the tests never download a browser"
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=exe, args=["--no-sandbox", "--disable-gpu", "--disable-background-networking"])
@@ -173,6 +197,15 @@ def page(browser, service, monkeypatch):
     yield pg
     ctx.close()
     assert not errors, f"JavaScript errors on the page: {errors}"
+
+
+def settle(page, ms: float) -> None:
+    """Give the page ``ms`` to settle (Plotly's relayout after a resize, a job's progress to
+    show) before a screenshot that follows; without screenshots it waits for nothing: what it
+    settles is only photographed, no check reads it. The waits at the end of a test stay plain
+    waits (they also give a late JavaScript error the time to reach the ``page`` fixture's check)."""
+    if SCREENSHOTS:
+        page.wait_for_timeout(ms)
 
 
 def shot(page, name: str, full_page: bool = True) -> Path:
