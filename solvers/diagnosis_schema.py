@@ -27,7 +27,7 @@ PRIMARY_METRIC = {
 #: Smallest validated gain [%] for a cause to be claimed (see docs/diagnosis.md, measured on
 #: the control passages of the truth world: the largest spurious validated gain there).
 MIN_GAIN_PCT = {
-    "wheel_flat": 5.0, "rail_joint": 5.0, "speed_error": 5.0, "hanging_sleeper": 25.0,
+    "wheel_flat": 5.0, "rail_joint": 5.0, "speed_error": 5.0, "hanging_sleeper": 10.0,
     "corrugation": 10.0, "unmodelled_resonance": 10.0, "sensor_bandwidth": 10.0,
     "foundation_stiffness": 10.0, "layer_damping": 10.0,
 }

@@ -152,10 +152,12 @@ def _void_two_rounds():
 #: Causes the random-roughness comparison of issue 10 does not yet find in world 1 (with its
 #: 10 mm survey), as measured on this code: strict, so a fix turns them red until removed.
 #: foundation_stiffness: found, but the factor runs to the 0.2 bound (true 0.36); the
-#: hanging sleeper: 21.8 % validated spectral gain against its 25 % threshold (docs/diagnosis.md).
+#: hanging sleeper: world 1 records the sleeper channel only, and the void is claimed only on
+#: the load contrast of the sleeper/rail transfer (causes/hanging_sleeper.py), which needs the
+#: rail channel too (before that: 21.8 % validated spectral gain against a 25 % threshold).
 KNOWN_GAPS = {
     "foundation_stiffness": "issue 10: stiffness factor runs to the 0.2 bound (true 0.36) with the roughness fitted",
-    "hanging_sleeper": "issue 10: the void's validated gain 21.8 % stays below its 25 % threshold with the roughness fitted",
+    "hanging_sleeper": "issue 10: world 1 has no rail channel, and the void's claim needs the sleeper/rail load contrast",
 }
 
 

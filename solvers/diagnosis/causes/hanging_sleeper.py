@@ -1,8 +1,23 @@
 """A hanging (voided) sleeper: the ballast acts only after a gap closes under the wheel.
 
-Evidence: skewness of the low-passed sleeper channel and the amplification at each axle's
-passage. Fit: the gap (0.05–4 mm) at the reference sleeper, on the band levels. Claim: none of
-its own beyond the gain rules (the void reshapes the spectrum; see docs/diagnosis.md).
+Evidence: the *load contrast* of the sleeper/rail transfer (:func:`load_contrast`, measured
+channels only), with the skewness of the low-passed sleeper channel and the amplification at
+each axle's passage. Fit: the gap (0.05–4 mm) at the reference sleeper, on the band levels.
+Claim: the load contrast reaches :data:`MIN_LOAD_CONTRAST_DB` (the specific evidence: a
+linear seat's transfer does not depend on where the wheels are) and the gain rules.
+
+Physics of the load contrast. The sleeper under the sensor is driven only through its pad by
+the rail above it (both sensors at x = 0). Supported, its transfer is that of the seat,
+S/R = K_p / (K_p + K_b − ω² m_s), whatever excites the rail: a linear track has one transfer
+with a wheel on the sleeper and with every wheel metres away. A voided sleeper is supported
+only while the wheel load holds the gap closed; with the wheels away it hangs from the rail on
+its pad, S/R = K_p / (K_p − ω² m_s). Below the hanging sleeper's pad resonance
+f_p = √(K_p/m_s)/2π the hanging transfer is the larger one (nominal world-2 track, K_p = 90
+MN/m, K_b = 85 MN/m, m_s = 149 kg per seat: f_p = 124 Hz; 20 log10 of the ratio of the two is
++6.6 dB at 50 Hz, +8.3 dB at 80 Hz). So the ratio of |S/R| with every axle far from the sensor
+(gap open) to |S/R| with an axle over it (gap closed), in the 1/3-octave bands below 0.8 f_p,
+is ≈ 0 dB on a linear track and positive with a void. It needs no model level and no phase of
+the roughness (issue 10: the transfer between the channels shows track-side causes).
 """
 from __future__ import annotations
 
@@ -18,7 +33,88 @@ from solvers.diagnosis.causes.base import Cause, Fit, Resolution, minimize_scala
 #: the gap misfit is many-valued, so the grid picks the valley and the bounded search refines
 #: it): two fits in one valley lie within half a step, 1.44^(1/2) = 1.20.
 GAP_RATIO = 80 ** (1 / 24)
-from solvers.diagnosis.context import Ctx, misfit, sosfiltfilt
+
+#: Load contrast windows [m]: "loaded" while an axle is within LOADED_M of the sensor sleeper
+#: (the voided seat's influence line is near its peak there, so a gap of 0.3–0.7 of the voided
+#: static deflection is closed), "unloaded" while every axle is farther than UNLOADED_M (about
+#: 4.6 sleeper spacings: the rail's static deflection there is a few per cent of its peak, so
+#: the gap is open) and the train is within 30 m (the rail still vibrates under its wheels)
+LOADED_M = 0.6
+UNLOADED_M = 3.0
+#: Lowest band edge of the load contrast [Hz] (below it the channels are the quasi-static
+#: bowl and the trolley-survey roughness, not the seat's dynamic transfer); the highest is
+#: 0.8 f_p, below the hanging sleeper's pad resonance (:func:`load_contrast`)
+CONTRAST_F_LO = 40.0
+#: Smallest load contrast, mean over the passages, that claims a void [dB]. Set from world 2's
+#: tuning cases (benchmarks/void_contrast.py): on the 31 without a void (controls, every other
+#: cause, combined, drift, rattle, loose sensor) the mean contrast is at most +0.04 dB
+#: (t-layer_damping-0), most of them negative; on the three voided ones +3.6, +1.7, +0.3 dB.
+#: 1 dB sits 1 dB above the largest spurious value and well below the +6.6 dB of a fully open
+#: against a fully closed gap; it leaves out a void as weak as t-hanging_sleeper-2's
+MIN_LOAD_CONTRAST_DB = 1.0
+from solvers.diagnosis.context import Ctx, channel_pair, misfit, sosfiltfilt
+
+
+def third_octave_bands(f_lo: float, f_hi: float) -> list:
+    """The 1/3-octave bands (base-10 centres 10^(n/10) Hz, edges × 10^(±1/20)) lying wholly
+    inside [f_lo, f_hi] [Hz], as (lower, upper) edges."""
+    out = []
+    for n in range(0, 50):
+        fc = 10 ** (n / 10)
+        lo, hi = fc * 10 ** -0.05, fc * 10 ** 0.05
+        if lo >= f_lo and hi <= f_hi:
+            out.append((lo, hi))
+    return out
+
+
+def load_contrast(per_passage, p, loaded_m: float = LOADED_M, unloaded_m: float = UNLOADED_M,
+                  f_lo: float = CONTRAST_F_LO):
+    """Load contrast of the measured sleeper/rail transfer, per passage (see the module doc).
+
+    For each passage with a sleeper and a rail channel: the axle times t_k = t_first + d_k/v
+    (the diagnosis' first-axle time and reported speed, the consist's axle offsets d_k), the
+    samples with an axle within ``loaded_m`` of the sensor and those with every axle farther
+    than ``unloaded_m`` (while the train is within 30 m); in each 1/3-octave band of
+    [f_lo, 0.8 f_p], f_p = √(k_p/m_s)/2π, the RMS ratio sleeper/rail in each set; the contrast
+    is 20 log10 (unloaded ratio / loaded ratio), its mean over the bands. The RMS ratio is
+    the |H| estimate √(G_ss/G_rr), which sensor noise pulls towards the two noises' ratio —
+    down here, where the rail channel's noise is the larger: it can hide a void, not invent
+    one. Returns None without a channel pair, else {'contrast_db' (mean over passages),
+    'per_passage_db', 'bands_db' (per passage), 'pad_resonance_hz'}.
+    """
+    if not p.m_s > 0 or not p.k_p > 0:
+        raise ValueError(f"load contrast: sleeper mass ({p.m_s} kg) and pad stiffness ({p.k_p} N/m) must be positive")
+    f_p = math.sqrt(p.k_p / p.m_s) / (2 * math.pi)
+    per, bands_db = [], []
+    for recs, v, tf in per_passage:
+        pair = channel_pair(recs)
+        if pair is None:
+            return None
+        rs, rr = recs[pair[0]], recs[pair[1]]
+        pa, fs = rs.fw.pa, rs.fs
+        t = pa.t0 + np.arange(pa.n) / fs
+        ta = tf + np.asarray(rs.fw.p.axles, float) / v
+        dist = v * np.min(np.abs(t[:, None] - ta[None, :]), axis=1)
+        near = (t > ta.min() - 30.0 / v) & (t < ta.max() + 30.0 / v)
+        L, U = dist < loaded_m, (dist > unloaded_m) & near
+        bands = [b for b in third_octave_bands(f_lo, 0.8 * f_p) if b[1] < 0.45 * fs]
+        if not bands or L.sum() < 8 or U.sum() < 8:
+            continue
+        vals = []
+        for lo, hi in bands:
+            sos = signal.butter(4, [lo, hi], "bandpass", fs=fs, output="sos")
+            s, r = sosfiltfilt(sos, rs.meas), sosfiltfilt(sos, rr.meas)
+            pl, pu = np.mean(r[L] ** 2), np.mean(r[U] ** 2)
+            if not (pl > 0 and pu > 0):
+                continue
+            vals.append(10 * math.log10((np.mean(s[U] ** 2) / pu) / (np.mean(s[L] ** 2) / pl + 1e-300) + 1e-300))
+        if vals:
+            per.append(float(np.mean(vals)))
+            bands_db.append([float(x) for x in vals])
+    if not per:
+        return None
+    return {"contrast_db": float(np.mean(per)), "per_passage_db": per, "bands_db": bands_db,
+            "pad_resonance_hz": f_p}
 from solvers.diagnosis.model import Extension
 
 
@@ -26,7 +122,8 @@ class HangingSleeper(Cause):
     name = "hanging_sleeper"
     impact = False
     bias_dominated = ("gap_m",)
-    uses = "band levels, skewness and axle-passage amplification of the sleeper channel"
+    uses = ("load contrast of the sleeper/rail transfer (claim), band levels (fit), skewness and "
+            "axle-passage amplification of the sleeper channel")
     # world 2 tuning, round 0 (benchmarks/calibrate_claims.py --agreement): where the void is
     # absent its two fits agreed on t-drift-0 (0.50 and 0.44 mm, gain 8.8 %) and the spurious
     # gaps cluster at 0.4-0.65 mm (t-corrugation-0 0.46/0.65, t-drift-0); where it is present
@@ -49,8 +146,12 @@ class HangingSleeper(Cause):
                 amp.append(float(np.max(np.abs(ml[w])) / (np.max(np.abs(sl[w])) + 1e-30)))
         skm = float(np.mean(ml ** 3) / (np.mean(ml ** 2) ** 1.5 + 1e-30))
         sks = float(np.mean(sl ** 3) / (np.mean(sl ** 2) ** 1.5 + 1e-30))
+        lc = load_contrast(obs.per_passage, p)
         return {"skewness_measured": skm, "skewness_model": sks,
                 "axle_passage_amplification": amp,
+                "load_contrast_db": None if lc is None else lc["contrast_db"],
+                "load_contrast_per_passage_db": [] if lc is None else lc["per_passage_db"],
+                "load_contrast_bands_db": [] if lc is None else lc["bands_db"],
                 "score": abs(skm - sks) + max(0.0, (np.median(amp) if amp else 1) - 1)}
 
     def fit(self, ctx: Ctx, base: Extension, ev: dict) -> Fit:
@@ -62,7 +163,17 @@ class HangingSleeper(Cause):
         return Fit(cause, Extension(hanging=(0, g, 1.0)), {"sleeper": 0, "gap_m": g})
 
     def significant(self, fit: Fit, opt, ev: dict | None = None, bands=None, ctx: Ctx | None = None) -> tuple[bool, str]:
-        return True, ""
+        """The load contrast of the sleeper/rail transfer reaches MIN_LOAD_CONTRAST_DB: the
+        void's own evidence (a spectral gain alone any flexible extension can win)."""
+        e = (ev or {}).get(self.name) or {}
+        c = e.get("load_contrast_db")
+        if c is None:
+            return False, ("no load contrast: the void is claimed only from the sleeper/rail transfer, "
+                           "which needs a sleeper and a rail channel")
+        ok = c >= MIN_LOAD_CONTRAST_DB
+        return ok, (f"load contrast of the sleeper/rail transfer {c:+.2f} dB "
+                    f"({'>=' if ok else '<'} {MIN_LOAD_CONTRAST_DB:.1f} dB; unloaded against loaded, "
+                    f"below the hanging sleeper's pad resonance)")
 
     def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
         """The same sleeper and gaps within GAP_RATIO."""

@@ -1,0 +1,105 @@
+"""The voided sleeper's claim evidence: the load contrast of the sleeper/rail transfer.
+
+Synthetic records with a known transfer, no diagnosis run (fast). The sleeper channel is the
+rail channel filtered by the seat's transfer: the supported one, K_p/(K_p + K_b − ω² m_s),
+everywhere (a linear seat: the contrast must be ~0 dB), or the hanging one, K_p/(K_p − ω² m_s),
+while no axle is near the sensor (a void: the contrast must be the two transfers' ratio in the
+bands below the pad resonance, derived here independently of the implementation).
+"""
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from solvers.diagnosis.causes.base import Fit
+from solvers.diagnosis.causes.hanging_sleeper import (CAUSE, LOADED_M, MIN_LOAD_CONTRAST_DB, UNLOADED_M, load_contrast,
+                                                      third_octave_bands)
+from solvers.diagnosis.model import Extension
+
+FS = 5000.0
+K_P, C_P, K_B, C_B, M_S = 90e6, 16e3, 85e6, 27.5e3, 149.0     # world 2's nominal seat (per rail seat)
+AXLES = np.array([0.0, 2.5, 15.0, 17.5, 21.0, 23.5, 36.0, 38.5])
+V, T_FIRST, T0, N = 20.0, 1.0, 0.0, int(4.5 * FS)
+
+
+def _transfer(w, supported):
+    kp = K_P + 1j * w * C_P
+    kb = K_B + 1j * w * C_B if supported else 0.0
+    return kp / (kp + kb - w ** 2 * M_S)
+
+
+def _filtered(x, supported):
+    w = 2 * np.pi * np.fft.rfftfreq(x.size, 1 / FS)
+    return np.fft.irfft(np.fft.rfft(x) * _transfer(w, supported), x.size)
+
+
+def _passage(rail, sleeper, axles=AXLES):
+    p = SimpleNamespace(axles=axles, k_p=K_P, m_s=M_S)
+    rec = lambda loc, x: SimpleNamespace(fw=SimpleNamespace(p=p, pa=SimpleNamespace(t0=T0, n=N, location=loc)),  # noqa: E731
+                                         meas=x, fs=FS)
+    return p, [rec("sleeper", sleeper), rec("rail", rail)]
+
+
+def _rail_and_distance(seed):
+    """White rail vibration, louder under the wheels (but never absent), and each sample's
+    distance to the nearest axle [m]."""
+    rng = np.random.default_rng(seed)
+    t = T0 + np.arange(N) / FS
+    dist = V * np.min(np.abs(t[:, None] - (T_FIRST + AXLES / V)[None, :]), axis=1)
+    env = 1.0 + 4.0 * np.exp(-(dist / 1.5) ** 2)
+    return env * rng.standard_normal(N), dist
+
+
+def test_a_linear_seat_has_no_load_contrast():
+    """The transfer of a supported seat does not depend on where the wheels are."""
+    rail, _ = _rail_and_distance(1)
+    p, recs = _passage(rail, _filtered(rail, True))
+    lc = load_contrast([(recs, V, T_FIRST)], p)
+    assert abs(lc["contrast_db"]) < 0.3, lc
+    assert lc["contrast_db"] < MIN_LOAD_CONTRAST_DB
+
+
+def test_a_voided_seat_shows_the_hanging_over_supported_transfer():
+    """Gap open (no axle within the loaded distance): the hanging transfer; closed: the
+    supported one. The contrast is the two transfers' band-power ratio (white rail)."""
+    rail, dist = _rail_and_distance(2)
+    closed = dist < 0.5 * (LOADED_M + UNLOADED_M)
+    sleeper = np.where(closed, _filtered(rail, True), _filtered(rail, False))
+    p, recs = _passage(rail, sleeper)
+    lc = load_contrast([(recs, V, T_FIRST)], p)
+    f_p = math.sqrt(K_P / M_S) / (2 * math.pi)
+    assert lc["pad_resonance_hz"] == pytest.approx(f_p)
+    expect = []
+    for lo, hi in third_octave_bands(40.0, 0.8 * f_p):
+        w = 2 * np.pi * np.linspace(lo, hi, 400)
+        expect.append(10 * math.log10(np.mean(abs(_transfer(w, False)) ** 2) / np.mean(abs(_transfer(w, True)) ** 2)))
+    assert len(expect) == 3                       # 50, 63 and 80 Hz below 0.8 × 124 Hz
+    assert lc["contrast_db"] == pytest.approx(float(np.mean(expect)), abs=0.5), (lc, expect)
+    assert lc["contrast_db"] > MIN_LOAD_CONTRAST_DB
+
+
+def test_one_channel_gives_no_load_contrast_and_no_claim():
+    rail, _ = _rail_and_distance(3)
+    p, recs = _passage(rail, _filtered(rail, True))
+    assert load_contrast([(recs[:1], V, T_FIRST)], p) is None
+    fit = Fit("hanging_sleeper", Extension(hanging=(0, 5e-4, 1.0)), {"sleeper": 0, "gap_m": 5e-4})
+    ok, why = CAUSE.significant(fit, None, {"hanging_sleeper": {"load_contrast_db": None}})
+    assert not ok and "sleeper and a rail channel" in why
+
+
+@pytest.mark.parametrize("contrast, claimed", [(MIN_LOAD_CONTRAST_DB + 0.5, True), (MIN_LOAD_CONTRAST_DB - 0.5, False), (-4.0, False)])
+def test_the_claim_test_reads_the_load_contrast(contrast, claimed):
+    fit = Fit("hanging_sleeper", Extension(hanging=(0, 5e-4, 1.0)), {"sleeper": 0, "gap_m": 5e-4})
+    ok, why = CAUSE.significant(fit, None, {"hanging_sleeper": {"load_contrast_db": contrast}})
+    assert ok is claimed and "load contrast" in why
+
+
+def test_bad_seat_parameters_are_refused():
+    rail, _ = _rail_and_distance(4)
+    p, recs = _passage(rail, rail)
+    p.m_s = 0.0
+    with pytest.raises(ValueError, match="sleeper mass"):
+        load_contrast([(recs, V, T_FIRST)], p)
