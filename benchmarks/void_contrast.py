@@ -8,9 +8,10 @@ For every case the diagnosis input is built from the command line the world-2 be
 ``trackvib diagnose`` (``bench_diagnosis_world2.cli_args``, flag set ``survey``), parsed by the
 CLI's own parser and readers, and conditioned by the diagnosis (``make_contexts``: its window,
 its first-axle time, the reported speed) — the numbers the claim test reads. No fit runs. The
-table gives, per case, the contrast of each passage and their mean, and whether the claim rule
-(mean >= MIN_LOAD_CONTRAST_DB) passes; then the largest mean over the cases without a void
-(the spurious side the threshold was set from) and the smallest over those with one.
+table gives, per case, the unloaded excess over the supported seat and the load contrast of
+each passage, their means, and whether the claim test (``HangingSleeper.significant``)
+passes; then, for each number, the largest over the cases without a void (the spurious side
+the thresholds were set from) and the smallest over those with one.
 
 Only the tuning set: the held-out sets (h-, v-) are the honest figures and are refused.
 """
@@ -28,7 +29,7 @@ from backend.cli import build_parser  # noqa: E402
 from backend.import_cli import mapping_from_args  # noqa: E402
 from benchmarks.bench_diagnosis_world2 import cli_args  # noqa: E402
 from solvers.diagnosis.api import _input  # noqa: E402
-from solvers.diagnosis.causes.hanging_sleeper import MIN_LOAD_CONTRAST_DB, load_contrast  # noqa: E402
+from solvers.diagnosis.causes.hanging_sleeper import CAUSE, contrast_evidence, load_contrast  # noqa: E402
 from solvers.diagnosis.context import make_contexts  # noqa: E402
 from tests.diagnosis.world2 import generate, seeds  # noqa: E402
 
@@ -55,29 +56,29 @@ def main(argv=None) -> int:
     cases = seeds.select(a.only, "t")
     if any(not p.strip().startswith("t-") for p in a.only.split(",") if p.strip()):
         ap.error("only tuning cases (t-…): the held-out sets are not for tuning")
-    print("| case | void | contrast per passage [dB] | mean [dB] | claim test |")
-    print("|---|---|---|---|---|")
-    absent, present = [], []
+    print("| case | void | unloaded excess per passage [dB] | mean | load contrast per passage [dB] | mean | claim test |")
+    print("|---|---|---|---|---|---|---|")
+    rows = []
     for c in cases:
         d = generate.generate_case(c)
         lc = case_contrast(d)
         has = "hanging_sleeper" in c.causes
         if lc is None:
-            print(f"| {c.id} | {'yes' if has else 'no'} | – | – | no channel pair |")
+            print(f"| {c.id} | {'yes' if has else 'no'} | – | – | – | – | no channel pair |")
             continue
-        m = lc["contrast_db"]
-        (present if has else absent).append((m, c.id))
-        print(f"| {c.id} | {'yes' if has else 'no'} | {', '.join(f'{x:+.2f}' for x in lc['per_passage_db'])} "
-              f"| {m:+.2f} | {'passes' if m >= MIN_LOAD_CONTRAST_DB else 'fails'} |", flush=True)
-    if absent:
-        m, cid = max(absent)
-        n = sum(x >= MIN_LOAD_CONTRAST_DB for x, _ in absent)
-        print(f"\nwithout a void: {len(absent)} case(s), largest mean {m:+.2f} dB ({cid}); "
-              f"{n} pass the {MIN_LOAD_CONTRAST_DB:.1f} dB test (spurious)")
-    if present:
-        m, cid = min(present)
-        n = sum(x >= MIN_LOAD_CONTRAST_DB for x, _ in present)
-        print(f"with a void: {len(present)} case(s), smallest mean {m:+.2f} dB ({cid}); {n} pass")
+        ok, why = CAUSE.significant(None, None, {CAUSE.name: contrast_evidence(lc)})
+        rows.append((has, lc["unloaded_excess_db"], lc["contrast_db"], ok, c.id))
+        print(f"| {c.id} | {'yes' if has else 'no'} | {', '.join(f'{x:+.2f}' for x in lc['unloaded_excess_per_passage_db'])} "
+              f"| {lc['unloaded_excess_db']:+.2f} | {', '.join(f'{x:+.2f}' for x in lc['per_passage_db'])} "
+              f"| {lc['contrast_db']:+.2f} | {'passes' if ok else 'fails'} |", flush=True)
+    for has, what in ((False, "without a void"), (True, "with a void")):
+        sel = [r for r in rows if r[0] == has]
+        if not sel:
+            continue
+        pick = min if has else max
+        x, c = pick(sel, key=lambda r: r[1]), pick(sel, key=lambda r: r[2])
+        print(f"\n{what}: {len(sel)} case(s); {'smallest' if has else 'largest'} unloaded excess {x[1]:+.2f} dB ({x[4]}), "
+              f"load contrast {c[2]:+.2f} dB ({c[4]}); {sum(r[3] for r in sel)} pass the claim test")
     return 0
 
 

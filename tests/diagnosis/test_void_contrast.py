@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from solvers.diagnosis.causes.base import Fit
-from solvers.diagnosis.causes.hanging_sleeper import (CAUSE, LOADED_M, MIN_LOAD_CONTRAST_DB, UNLOADED_M, load_contrast,
+from solvers.diagnosis.causes.hanging_sleeper import (CAUSE, HANGING_EXCESS_SHARE, LOADED_M, MIN_LOAD_CONTRAST_DB,
+                                                      UNLOADED_M, contrast_evidence, load_contrast,
                                                       third_octave_bands)
 from solvers.diagnosis.model import Extension
 
@@ -37,10 +38,14 @@ def _filtered(x, supported):
 
 
 def _passage(rail, sleeper, axles=AXLES):
-    p = SimpleNamespace(axles=axles, k_p=K_P, m_s=M_S)
+    p = SimpleNamespace(axles=axles, k_p=K_P, c_p=C_P, k_b=K_B, c_b=C_B, m_s=M_S)
     rec = lambda loc, x: SimpleNamespace(fw=SimpleNamespace(p=p, pa=SimpleNamespace(t0=T0, n=N, location=loc)),  # noqa: E731
                                          meas=x, fs=FS)
     return p, [rec("sleeper", sleeper), rec("rail", rail)]
+
+
+def _fit():
+    return Fit("hanging_sleeper", Extension(hanging=(0, 5e-4, 1.0)), {"sleeper": 0, "gap_m": 5e-4})
 
 
 def _rail_and_distance(seed):
@@ -60,6 +65,9 @@ def test_a_linear_seat_has_no_load_contrast():
     lc = load_contrast([(recs, V, T_FIRST)], p)
     assert abs(lc["contrast_db"]) < 0.3, lc
     assert lc["contrast_db"] < MIN_LOAD_CONTRAST_DB
+    # the transfer everywhere is the model's supported seat: no unloaded excess
+    assert abs(lc["unloaded_excess_db"]) < 0.3, lc
+    assert not CAUSE.significant(_fit(), None, {"hanging_sleeper": contrast_evidence(lc)})[0]
 
 
 def test_a_voided_seat_shows_the_hanging_over_supported_transfer():
@@ -79,22 +87,40 @@ def test_a_voided_seat_shows_the_hanging_over_supported_transfer():
     assert len(expect) == 3                       # 50, 63 and 80 Hz below 0.8 × 124 Hz
     assert lc["contrast_db"] == pytest.approx(float(np.mean(expect)), abs=0.5), (lc, expect)
     assert lc["contrast_db"] > MIN_LOAD_CONTRAST_DB
+    # unloaded, the sleeper hangs: its transfer stands the full hanging excess over the seat
+    assert lc["hanging_excess_db"] == pytest.approx(float(np.mean(expect)), abs=0.01)
+    assert lc["unloaded_excess_db"] == pytest.approx(lc["hanging_excess_db"], abs=0.5), lc
+    ok, why = CAUSE.significant(_fit(), None, {"hanging_sleeper": contrast_evidence(lc)})
+    assert ok, why
+
+
+def test_a_uniformly_softer_seat_is_no_void():
+    """A seat whose transfer is larger everywhere (here: hanging at every wheel position, as a
+    very soft ballast would make it) has the unloaded excess but no load contrast: no claim."""
+    rail, _ = _rail_and_distance(5)
+    p, recs = _passage(rail, _filtered(rail, False))
+    lc = load_contrast([(recs, V, T_FIRST)], p)
+    assert lc["unloaded_excess_db"] >= HANGING_EXCESS_SHARE * lc["hanging_excess_db"]
+    assert abs(lc["contrast_db"]) < 0.3
+    ok, why = CAUSE.significant(_fit(), None, {"hanging_sleeper": contrast_evidence(lc)})
+    assert not ok and "load contrast" in why
 
 
 def test_one_channel_gives_no_load_contrast_and_no_claim():
     rail, _ = _rail_and_distance(3)
     p, recs = _passage(rail, _filtered(rail, True))
     assert load_contrast([(recs[:1], V, T_FIRST)], p) is None
-    fit = Fit("hanging_sleeper", Extension(hanging=(0, 5e-4, 1.0)), {"sleeper": 0, "gap_m": 5e-4})
-    ok, why = CAUSE.significant(fit, None, {"hanging_sleeper": {"load_contrast_db": None}})
+    ok, why = CAUSE.significant(_fit(), None, {"hanging_sleeper": {"load_contrast_db": None}})
     assert not ok and "sleeper and a rail channel" in why
 
 
-@pytest.mark.parametrize("contrast, claimed", [(MIN_LOAD_CONTRAST_DB + 0.5, True), (MIN_LOAD_CONTRAST_DB - 0.5, False), (-4.0, False)])
-def test_the_claim_test_reads_the_load_contrast(contrast, claimed):
-    fit = Fit("hanging_sleeper", Extension(hanging=(0, 5e-4, 1.0)), {"sleeper": 0, "gap_m": 5e-4})
-    ok, why = CAUSE.significant(fit, None, {"hanging_sleeper": {"load_contrast_db": contrast}})
-    assert ok is claimed and "load contrast" in why
+@pytest.mark.parametrize("contrast, excess, claimed", [
+    (MIN_LOAD_CONTRAST_DB + 0.5, 5.0, True), (MIN_LOAD_CONTRAST_DB - 0.4, 5.0, False),
+    (MIN_LOAD_CONTRAST_DB + 0.5, 2.0, False), (-4.0, -3.0, False)])
+def test_the_claim_test_reads_both_numbers(contrast, excess, claimed):
+    ev = {"hanging_sleeper": {"load_contrast_db": contrast, "unloaded_excess_db": excess, "hanging_excess_db": 7.0}}
+    ok, why = CAUSE.significant(_fit(), None, ev)
+    assert ok is claimed and "load contrast" in why and "3.50 dB" in why
 
 
 def test_bad_seat_parameters_are_refused():

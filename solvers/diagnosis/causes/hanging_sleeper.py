@@ -3,8 +3,10 @@
 Evidence: the *load contrast* of the sleeper/rail transfer (:func:`load_contrast`, measured
 channels only), with the skewness of the low-passed sleeper channel and the amplification at
 each axle's passage. Fit: the gap (0.05–4 mm) at the reference sleeper, on the band levels.
-Claim: the load contrast reaches :data:`MIN_LOAD_CONTRAST_DB` (the specific evidence: a
-linear seat's transfer does not depend on where the wheels are) and the gain rules.
+Claim: with every axle away the transfer stands half a hanging sleeper's excess over the
+supported seat (:data:`HANGING_EXCESS_SHARE`) and the load contrast reaches
+:data:`MIN_LOAD_CONTRAST_DB` (the specific evidence: a linear seat's transfer does not depend on
+where the wheels are), and the gain rules.
 
 Physics of the load contrast. The sleeper under the sensor is driven only through its pad by
 the rail above it (both sensors at x = 0). Supported, its transfer is that of the seat,
@@ -16,7 +18,8 @@ f_p = √(K_p/m_s)/2π the hanging transfer is the larger one (nominal world-2 t
 MN/m, K_b = 85 MN/m, m_s = 149 kg per seat: f_p = 124 Hz; 20 log10 of the ratio of the two is
 +6.6 dB at 50 Hz, +8.3 dB at 80 Hz). So the ratio of |S/R| with every axle far from the sensor
 (gap open) to |S/R| with an axle over it (gap closed), in the 1/3-octave bands below 0.8 f_p,
-is ≈ 0 dB on a linear track and positive with a void. It needs no model level and no phase of
+is ≈ 0 dB on a linear track and positive with a void; and the unloaded |S/R| itself stands
+above the model's supported seat by up to the full hanging/supported ratio. It needs no model level and no phase of
 the roughness (issue 10: the transfer between the channels shows track-side causes).
 """
 from __future__ import annotations
@@ -39,19 +42,25 @@ GAP_RATIO = 80 ** (1 / 24)
 #: static deflection is closed), "unloaded" while every axle is farther than UNLOADED_M (about
 #: 4.6 sleeper spacings: the rail's static deflection there is a few per cent of its peak, so
 #: the gap is open) and the train is within 30 m (the rail still vibrates under its wheels)
-LOADED_M = 0.6
+LOADED_M = 0.3
 UNLOADED_M = 3.0
 #: Lowest band edge of the load contrast [Hz] (below it the channels are the quasi-static
 #: bowl and the trolley-survey roughness, not the seat's dynamic transfer); the highest is
 #: 0.8 f_p, below the hanging sleeper's pad resonance (:func:`load_contrast`)
 CONTRAST_F_LO = 40.0
-#: Smallest load contrast, mean over the passages, that claims a void [dB]. Set from world 2's
-#: tuning cases (benchmarks/void_contrast.py): on the 31 without a void (controls, every other
-#: cause, combined, drift, rattle, loose sensor) the mean contrast is at most +0.04 dB
-#: (t-layer_damping-0), most of them negative; on the three voided ones +3.6, +1.7, +0.3 dB.
-#: 1 dB sits 1 dB above the largest spurious value and well below the +6.6 dB of a fully open
-#: against a fully closed gap; it leaves out a void as weak as t-hanging_sleeper-2's
-MIN_LOAD_CONTRAST_DB = 1.0
+#: Share of the hanging sleeper's full transfer excess (hanging over supported seat, in dB)
+#: that the unloaded transfer must show over the model's supported seat to claim a void [-]:
+#: half, the midpoint between a supported seat (0 dB) and a freely hanging one. World 2's
+#: tuning cases (benchmarks/void_contrast.py; full excess +7.1 dB on their nominal seat, so the
+#: test is 3.5 dB): without a void (31 cases) the unloaded excess is at most +1.7 dB
+#: (t-foundation_stiffness-2), with one +5.6, +6.1, +6.9 dB
+HANGING_EXCESS_SHARE = 0.5
+#: Smallest load contrast, mean over the passages, that claims a void [dB]: the excess above
+#: must depend on the load in the void's sense (lower with a wheel over the sleeper), which a
+#: uniformly different seat (a soft ballast: K_b 0.2× gives +5 dB unloaded *and* loaded) does
+#: not. World 2's tuning cases: without a void at most +0.01 dB (t-sensor_bandwidth-2), with one
+#: +4.8, +2.2, +0.6 dB (the band filters smear the closed-gap window at 25-32 m/s)
+MIN_LOAD_CONTRAST_DB = 0.5
 from solvers.diagnosis.context import Ctx, channel_pair, misfit, sosfiltfilt
 
 
@@ -67,8 +76,19 @@ def third_octave_bands(f_lo: float, f_hi: float) -> list:
     return out
 
 
+def seat_transfers(p, w, ext: Extension | None = None):
+    """(supported, hanging) sleeper/rail transfer of the seat under the sensor at ω [rad/s]:
+    K_p/(K_p + K_b − ω² m_s) and K_p/(K_p − ω² m_s), K_p = k_p + iωc_p, K_b = k_b + iωc_b with
+    the model's ballast and damping factors (model._support: the same seat)."""
+    ext = ext or Extension()
+    w = np.asarray(w, float)
+    Kp = p.k_p + 1j * w * p.c_p * ext.damping_factor
+    Kb = p.k_b * ext.ballast_factor + 1j * w * p.c_b * ext.damping_factor
+    return Kp / (Kp + Kb - w ** 2 * p.m_s), Kp / (Kp - w ** 2 * p.m_s)
+
+
 def load_contrast(per_passage, p, loaded_m: float = LOADED_M, unloaded_m: float = UNLOADED_M,
-                  f_lo: float = CONTRAST_F_LO):
+                  f_lo: float = CONTRAST_F_LO, ext: Extension | None = None):
     """Load contrast of the measured sleeper/rail transfer, per passage (see the module doc).
 
     For each passage with a sleeper and a rail channel: the axle times t_k = t_first + d_k/v
@@ -76,16 +96,23 @@ def load_contrast(per_passage, p, loaded_m: float = LOADED_M, unloaded_m: float 
     samples with an axle within ``loaded_m`` of the sensor and those with every axle farther
     than ``unloaded_m`` (while the train is within 30 m); in each 1/3-octave band of
     [f_lo, 0.8 f_p], f_p = √(k_p/m_s)/2π, the RMS ratio sleeper/rail in each set; the contrast
-    is 20 log10 (unloaded ratio / loaded ratio), its mean over the bands. The RMS ratio is
+    is 20 log10 (unloaded ratio / loaded ratio), its mean over the bands. The *unloaded excess*
+    is the unloaded ratio over the model's supported seat (:func:`seat_transfers`, band mean of
+    |ρ|², the two channels' chain gains), in dB, mean over the bands; the *hanging excess* the
+    same for a freely hanging sleeper (what a void with its gap open shows). The RMS ratio is
     the |H| estimate √(G_ss/G_rr), which sensor noise pulls towards the two noises' ratio —
     down here, where the rail channel's noise is the larger: it can hide a void, not invent
-    one. Returns None without a channel pair, else {'contrast_db' (mean over passages),
-    'per_passage_db', 'bands_db' (per passage), 'pad_resonance_hz'}.
+    one. Returns None without a channel pair, else {'contrast_db', 'unloaded_excess_db'
+    (means over passages), 'per_passage_db', 'unloaded_excess_per_passage_db', 'bands_db'
+    (per passage), 'hanging_excess_db', 'pad_resonance_hz'}.
     """
+    from solvers.diagnosis.context import _chain_gain2
+    ext = ext or Extension()
     if not p.m_s > 0 or not p.k_p > 0:
         raise ValueError(f"load contrast: sleeper mass ({p.m_s} kg) and pad stiffness ({p.k_p} N/m) must be positive")
     f_p = math.sqrt(p.k_p / p.m_s) / (2 * math.pi)
-    per, bands_db = [], []
+    per, bands_db, unl = [], [], []
+    hang_db = None
     for recs, v, tf in per_passage:
         pair = channel_pair(recs)
         if pair is None:
@@ -100,22 +127,43 @@ def load_contrast(per_passage, p, loaded_m: float = LOADED_M, unloaded_m: float 
         bands = [b for b in third_octave_bands(f_lo, 0.8 * f_p) if b[1] < 0.45 * fs]
         if not bands or L.sum() < 8 or U.sum() < 8:
             continue
-        vals = []
+        vals, exc, hang = [], [], []
         for lo, hi in bands:
             sos = signal.butter(4, [lo, hi], "bandpass", fs=fs, output="sos")
             s, r = sosfiltfilt(sos, rs.meas), sosfiltfilt(sos, rr.meas)
             pl, pu = np.mean(r[L] ** 2), np.mean(r[U] ** 2)
             if not (pl > 0 and pu > 0):
                 continue
-            vals.append(10 * math.log10((np.mean(s[U] ** 2) / pu) / (np.mean(s[L] ** 2) / pl + 1e-300) + 1e-300))
+            ratio_u = np.mean(s[U] ** 2) / pu
+            vals.append(10 * math.log10(ratio_u / (np.mean(s[L] ** 2) / pl + 1e-300) + 1e-300))
+            fb = np.linspace(lo, hi, 64)
+            sup, hng = seat_transfers(p, 2 * np.pi * fb, ext)
+            chain = np.mean(_chain_gain2(fb, ext, "sleeper") / _chain_gain2(fb, ext, "rail"))
+            m_sup = np.mean(np.abs(sup) ** 2) * chain
+            exc.append(10 * math.log10(ratio_u / m_sup + 1e-300))
+            hang.append(10 * math.log10(np.mean(np.abs(hng) ** 2) / np.mean(np.abs(sup) ** 2)))
         if vals:
             per.append(float(np.mean(vals)))
+            unl.append(float(np.mean(exc)))
             bands_db.append([float(x) for x in vals])
+            hang_db = float(np.mean(hang))
     if not per:
         return None
     return {"contrast_db": float(np.mean(per)), "per_passage_db": per, "bands_db": bands_db,
-            "pad_resonance_hz": f_p}
+            "unloaded_excess_db": float(np.mean(unl)), "unloaded_excess_per_passage_db": unl,
+            "hanging_excess_db": hang_db, "pad_resonance_hz": f_p}
 from solvers.diagnosis.model import Extension
+
+
+def contrast_evidence(lc: dict | None) -> dict:
+    """The evidence entries of a :func:`load_contrast` result (None: no channel pair)."""
+    lc = lc or {}
+    return {"load_contrast_db": lc.get("contrast_db"),
+            "load_contrast_per_passage_db": lc.get("per_passage_db", []),
+            "load_contrast_bands_db": lc.get("bands_db", []),
+            "unloaded_excess_db": lc.get("unloaded_excess_db"),
+            "unloaded_excess_per_passage_db": lc.get("unloaded_excess_per_passage_db", []),
+            "hanging_excess_db": lc.get("hanging_excess_db")}
 
 
 class HangingSleeper(Cause):
@@ -146,12 +194,9 @@ class HangingSleeper(Cause):
                 amp.append(float(np.max(np.abs(ml[w])) / (np.max(np.abs(sl[w])) + 1e-30)))
         skm = float(np.mean(ml ** 3) / (np.mean(ml ** 2) ** 1.5 + 1e-30))
         sks = float(np.mean(sl ** 3) / (np.mean(sl ** 2) ** 1.5 + 1e-30))
-        lc = load_contrast(obs.per_passage, p)
         return {"skewness_measured": skm, "skewness_model": sks,
                 "axle_passage_amplification": amp,
-                "load_contrast_db": None if lc is None else lc["contrast_db"],
-                "load_contrast_per_passage_db": [] if lc is None else lc["per_passage_db"],
-                "load_contrast_bands_db": [] if lc is None else lc["bands_db"],
+                **contrast_evidence(load_contrast(obs.per_passage, p, ext=obs.ext)),
                 "score": abs(skm - sks) + max(0.0, (np.median(amp) if amp else 1) - 1)}
 
     def fit(self, ctx: Ctx, base: Extension, ev: dict) -> Fit:
@@ -163,17 +208,22 @@ class HangingSleeper(Cause):
         return Fit(cause, Extension(hanging=(0, g, 1.0)), {"sleeper": 0, "gap_m": g})
 
     def significant(self, fit: Fit, opt, ev: dict | None = None, bands=None, ctx: Ctx | None = None) -> tuple[bool, str]:
-        """The load contrast of the sleeper/rail transfer reaches MIN_LOAD_CONTRAST_DB: the
-        void's own evidence (a spectral gain alone any flexible extension can win)."""
+        """The void's own evidence, from the two channels (a spectral gain alone any flexible
+        extension can win): with every axle away the sleeper/rail transfer stands at least
+        HANGING_EXCESS_SHARE of a hanging sleeper's excess over the model's supported seat, and
+        lower with an axle over the sleeper (load contrast >= MIN_LOAD_CONTRAST_DB)."""
         e = (ev or {}).get(self.name) or {}
-        c = e.get("load_contrast_db")
-        if c is None:
+        c, x, h = e.get("load_contrast_db"), e.get("unloaded_excess_db"), e.get("hanging_excess_db")
+        if c is None or x is None or h is None:
             return False, ("no load contrast: the void is claimed only from the sleeper/rail transfer, "
                            "which needs a sleeper and a rail channel")
-        ok = c >= MIN_LOAD_CONTRAST_DB
-        return ok, (f"load contrast of the sleeper/rail transfer {c:+.2f} dB "
-                    f"({'>=' if ok else '<'} {MIN_LOAD_CONTRAST_DB:.1f} dB; unloaded against loaded, "
-                    f"below the hanging sleeper's pad resonance)")
+        need = HANGING_EXCESS_SHARE * h
+        ok_x, ok_c = x >= need, c >= MIN_LOAD_CONTRAST_DB
+        return ok_x and ok_c, (
+            f"sleeper/rail transfer with every axle away {x:+.2f} dB over the supported seat "
+            f"({'>=' if ok_x else '<'} {need:.2f} dB, {HANGING_EXCESS_SHARE:.0%} of a hanging sleeper's {h:+.2f} dB), "
+            f"load contrast {c:+.2f} dB ({'>=' if ok_c else '<'} {MIN_LOAD_CONTRAST_DB:.1f} dB; unloaded against loaded, "
+            f"below the hanging sleeper's pad resonance)")
 
     def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
         """The same sleeper and gaps within GAP_RATIO."""
