@@ -196,10 +196,8 @@ def _white_power(r, ctx, ext: Extension):
     context window, averaged over ``N_ROUGH`` realisations, band-passed as the measurement,
     before the chain factors, times the survey's share ``r.rand_weight(f/v)`` (1 without a
     survey; → 0 at wavelengths the survey resolves, whose response is deterministic)."""
-    # the voided sleeper changes the sleeper's random response too (Forward.random_run): where
-    # the survey does not resolve the rail, the random part is nearly all the model has
     pre = Extension(speed=ext.speed, t_first=ext.t_first, ballast_factor=ext.ballast_factor,
-                    damping_factor=ext.damping_factor, hanging=ext.hanging)
+                    damping_factor=ext.damping_factor)
     key = ("W", ctx.i0, ctx.i1, repr(pre))
     if key not in r.cache:
         if len(r.cache) > 200:

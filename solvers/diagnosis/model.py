@@ -754,55 +754,16 @@ class Forward:
         self._base[key] = out
         return out
 
-    def void_closed(self, ext: Extension) -> np.ndarray:
-        """Samples (of the extended record) at which the voided sleeper's gap is closed: the
-        ballast contact force of the deterministic response (:func:`_hanging`) is positive."""
-        g = self._geometry(ext)
-        key = ("closed", ext.hanging, ext.speed, ext.t_first, ext.ballast_factor, ext.damping_factor)
-        if key not in self._base:
-            a_dyn = self.base(ext)
-            if "void" not in g:
-                g["void"] = void_influence(self.p, ext.ballast_factor)
-            _, F = _hanging(self.p, ext, g, a_dyn, self.pa.fs, self.pa.location, return_force=True)
-            if len(self._base) > 64:
-                self._base.clear()
-            self._base[key] = F > 0
-        return self._base[key]
-
     def random_run(self, ext: Extension, seed: int, shape=None) -> np.ndarray:
         """Upward acceleration [m/s²] (``pa.n`` samples, recording chain applied) due to one
         realisation of random roughness: white (``S_WHITE``) or shaped by ``shape(f)`` =
-        √(S(f/v)/S_WHITE) on this Forward's frequency grid ``self.f``. Linear, but for a voided
-        sleeper under the sensor (``ext.hanging``): while its gap is open (:meth:`void_closed`)
-        the sleeper hangs on its pad from the voided rail, and the response is the nominal one
-        mapped as :func:`_hanging` maps it without a ballast force (a quasi-stationary switch
-        between the two linear states; their sleeper/rail ratio is K_p/(K_p − ω² m_s) open and
-        K_p/(K_p + K_b − ω² m_s) closed)."""
+        √(S(f/v)/S_WHITE) on this Forward's frequency grid ``self.f``. Linear part only
+        (the voided sleeper's contact nonlinearity is not applied to it)."""
         g = self._geometry(ext)
         G = self.white_spectrum(ext, seed)
         if shape is not None:
             G = G * np.interp(g["f_e"], self.f, np.asarray(shape, float))
         a = self._comb_response(g, G)
-        if ext.hanging is not None:
-            closed = self.void_closed(ext)
-            n = a.size
-            w = 2 * np.pi * np.fft.rfftfreq(n, 1 / self.pa.fs)
-            # open gap: the nominal response mapped to the voided seat as in _hanging (no
-            # ballast force): U_v = U_nom (1 + D α_v)/ρ (sleeper sensor; rail: without /ρ),
-            # sleeper u_s = K' H U_v, rail u_r = (U_v + α_v K_p u_s)/(1 + α_v K_p), H = 1/(K' − ω² m_s)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                Kq, a_v, Kp, rho = _hanging_terms(self.p, w, ext)
-                Kb = self.p.k_b * ext.ballast_factor + 1j * w * self.p.c_b * ext.damping_factor
-                D = Kp * (Kb - w ** 2 * self.p.m_s) / (Kp + Kb - w ** 2 * self.p.m_s)
-                KH = Kq / (Kq - w ** 2 * self.p.m_s)
-                if self.pa.location == "sleeper":
-                    ratio = KH * (1 + D * a_v) / rho
-                else:
-                    ratio = (1 + D * a_v) * (1 + a_v * Kp * KH) / (1 + a_v * Kp)
-                ratio = np.where(w > 0, ratio, 1.0)
-            a_h = np.fft.irfft(np.fft.rfft(a) * ratio, n)
-            m = closed[:n] if closed.size >= n else np.concatenate([closed, np.ones(n - closed.size, bool)])
-            a = np.where(m, a, a_h)
         return _chain(a, self.pa.fs, ext, self.pa.location)[:self.pa.n]
 
 #: Margin of a band's window beyond the band's own bins, as a multiple of the bandwidth
@@ -962,7 +923,7 @@ def _hanging_terms(p: Params, omega, ext: Extension):
     return Kq, a_v, Kp, rho
 
 
-def _hanging(p: Params, ext: Extension, g: dict, a_dyn, fs, location: str, return_force: bool = False):
+def _hanging(p: Params, ext: Extension, g: dict, a_dyn, fs, location: str):
     """Upward acceleration [m/s²] at a voided sleeper under the sensor (or the rail above it).
 
     Excitation: the voided seat's displacement u_v(t) = Σ_k Q·w_void(x_k(t)) (static FE
@@ -1012,11 +973,9 @@ def _hanging(p: Params, ext: Extension, g: dict, a_dyn, fs, location: str, retur
     # upward acceleration = ω² × downward displacement
     As = Kq * Hs * A * to_v + amp * np.fft.rfft(a_qs) - w ** 2 * Hs * Fw
     if location == "sleeper":
-        a = a_qs + np.fft.irfft(As, n)
-    else:
-        Av = A * to_v
-        a = a_qs + np.fft.irfft((Av + a_v * Kp * As) / (1 + a_v * Kp), n)
-    return (a, F) if return_force else a
+        return a_qs + np.fft.irfft(As, n)
+    Av = A * to_v
+    return a_qs + np.fft.irfft((Av + a_v * Kp * As) / (1 + a_v * Kp), n)
 
 
 def _contact_loop(ush, vsh, kern, kernv, gap, kb, cb):
