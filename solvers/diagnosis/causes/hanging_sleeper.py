@@ -51,15 +51,16 @@ CONTRAST_F_LO = 40.0
 #: Share of the hanging sleeper's full transfer excess (hanging over supported seat, in dB)
 #: that the unloaded transfer must show over the model's supported seat to claim a void [-]:
 #: half, the midpoint between a supported seat (0 dB) and a freely hanging one. World 2's
-#: tuning cases (benchmarks/void_contrast.py; full excess +7.1 dB on their nominal seat, so the
-#: test is 3.5 dB): without a void (31 cases) the unloaded excess is at most +1.7 dB
-#: (t-foundation_stiffness-2), with one +5.6, +6.1, +6.9 dB
+#: tuning cases (benchmarks/void_contrast.py; full excess +7.44 dB on their nominal seat, so the
+#: test is 3.72 dB): without a void (31 cases) the unloaded excess is at most +1.64 dB
+#: (t-foundation_stiffness-2), with one +5.60, +6.05, +6.90 dB
 HANGING_EXCESS_SHARE = 0.5
 #: Smallest load contrast, mean over the passages, that claims a void [dB]: the excess above
 #: must depend on the load in the void's sense (lower with a wheel over the sleeper), which a
 #: uniformly different seat (a soft ballast: K_b 0.2× gives +5 dB unloaded *and* loaded) does
-#: not. World 2's tuning cases: without a void at most +0.01 dB (t-sensor_bandwidth-2), with one
-#: +4.8, +2.2, +0.6 dB (the band filters smear the closed-gap window at 25-32 m/s)
+#: not. World 2's tuning cases: without a void at most +0.05 dB (t-layer_damping-0), with one
+#: +4.35, +2.18, +0.42 dB (t-hanging_sleeper-2 fails: at 26-32 m/s the band filters' response,
+#: ~20 ms, smears the 20 ms closed-gap window into the open one; +1.34/-0.49 dB per passage)
 MIN_LOAD_CONTRAST_DB = 0.5
 from solvers.diagnosis.context import Ctx, channel_pair, misfit, sosfiltfilt
 
