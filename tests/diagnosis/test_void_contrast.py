@@ -129,3 +129,36 @@ def test_bad_seat_parameters_are_refused():
     p.m_s = 0.0
     with pytest.raises(ValueError, match="sleeper mass"):
         load_contrast([(recs, V, T_FIRST)], p)
+
+
+def test_the_closure_of_the_gap_gives_the_gap():
+    """A synthetic void on the example scenario's track: the sleeper hangs (hanging transfer)
+    while the voided seat's static deflection under the axles, Q Σ w_void(x_k), is below the
+    gap, and is supported above it. closure_gap finds that deflection: the gap."""
+    from pathlib import Path
+
+    from solvers.config import Scenario
+    from solvers.diagnosis.causes.hanging_sleeper import closure_gap
+    from solvers.diagnosis.model import params_from, void_influence
+    root = Path(__file__).resolve().parents[2]
+    prm = params_from(Scenario.model_validate_json((root / "examples" / "diagnosis" / "nominal.json").read_text()))
+    x, wv, _ = void_influence(prm)
+    rng = np.random.default_rng(7)
+    t = T0 + np.arange(N) / FS
+    v = 8.0                                         # low speed: the band filters resolve the closure
+    xs = v * (t[:, None] - (T_FIRST + AXLES / v)[None, :])
+    uv = prm.Q * np.interp(xs, x, wv, left=0.0, right=0.0).sum(axis=1)
+    gap = 0.5 * uv.max()
+    rail = rng.standard_normal(N)
+    w = 2 * np.pi * np.fft.rfftfreq(N, 1 / FS)
+    kp, kb = prm.k_p + 1j * w * prm.c_p, prm.k_b + 1j * w * prm.c_b
+    R = np.fft.rfft(rail)
+    sup = np.fft.irfft(R * kp / (kp + kb - w ** 2 * prm.m_s), N)
+    hang = np.fft.irfft(R * kp / (kp - w ** 2 * prm.m_s), N)
+    pp = SimpleNamespace(axles=AXLES)
+    rec = lambda loc, y: SimpleNamespace(fw=SimpleNamespace(p=pp, pa=SimpleNamespace(t0=T0, n=N, location=loc)),  # noqa: E731
+                                         meas=y, fs=FS)
+    est = closure_gap([([rec("sleeper", np.where(uv > gap, sup, hang)), rec("rail", rail)], v, T_FIRST)], prm)
+    assert est is not None and est["gap_m"] == pytest.approx(gap, rel=0.2), (est, gap)
+    # a linear seat has no closure
+    assert closure_gap([([rec("sleeper", sup), rec("rail", rail)], v, T_FIRST)], prm) is None

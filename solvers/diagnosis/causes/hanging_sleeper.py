@@ -2,7 +2,9 @@
 
 Evidence: the *load contrast* of the sleeper/rail transfer (:func:`load_contrast`, measured
 channels only), with the skewness of the low-passed sleeper channel and the amplification at
-each axle's passage. Fit: the gap (0.05–4 mm) at the reference sleeper, on the band levels.
+each axle's passage. Fit: the gap at the reference sleeper where the transfer turns from
+hanging to supported (:func:`closure_gap`: the voided seat's static deflection there), else on
+the band levels over 0.05–4 mm.
 Claim: with every axle away the transfer stands half a hanging sleeper's excess over the
 supported seat (:data:`HANGING_EXCESS_SHARE`) and the load contrast reaches
 :data:`MIN_LOAD_CONTRAST_DB` (the specific evidence: a linear seat's transfer does not depend on
@@ -156,6 +158,69 @@ def load_contrast(per_passage, p, loaded_m: float = LOADED_M, unloaded_m: float 
 from solvers.diagnosis.model import Extension
 
 
+#: Clear transition for a closure estimate [dB]: the open-gap ratio must stand this much above
+#: the closed-gap one (half the +7.4 dB of world 2's seat; the non-void tuning cases' contrasts
+#: are at most +0.05 dB), else no estimate
+CLOSURE_MIN_STEP_DB = 3.0
+
+
+def closure_gap(per_passage, p, ext: Extension | None = None, n_bins: int = 10):
+    """The gap [m] at which the measured sleeper/rail transfer turns from hanging to supported.
+
+    The gap closes where the voided seat's static deflection under the train, u_v(t) = Q Σ_k
+    w_void(x_k(t)) (the FE influence line :func:`solvers.diagnosis.model.void_influence`, the
+    model's static wheel load Q, the axles at x_k = v (t − t_k)), reaches the gap. Per passage:
+    the samples with an axle within 2 m, in n_bins bins of equal count in u_v; in each the RMS
+    ratio sleeper/rail over the load contrast's bands (one band, 40 Hz … 0.8 f_p); the level
+    of the lowest bin (open) and of the highest (closed) must differ by CLOSURE_MIN_STEP_DB;
+    the estimate is u_v where the ratio first falls below their midpoint (linear between bin
+    centres). Returns None without a channel pair or a clear step, else {'gap_m' (geometric
+    mean over the passages), 'per_passage_m'}.
+    """
+    from solvers.diagnosis.model import void_influence
+    ext = ext or Extension()
+    f_p = math.sqrt(p.k_p / p.m_s) / (2 * math.pi)
+    bands = third_octave_bands(CONTRAST_F_LO, 0.8 * f_p)
+    if not bands:
+        return None
+    x, wv, _ = void_influence(p, ext.ballast_factor)
+    est = []
+    for recs, v, tf in per_passage:
+        pair = channel_pair(recs)
+        if pair is None:
+            return None
+        rs, rr = recs[pair[0]], recs[pair[1]]
+        pa, fs = rs.fw.pa, rs.fs
+        if bands[-1][1] >= 0.45 * fs:
+            continue
+        t = pa.t0 + np.arange(pa.n) / fs
+        xs = v * (t[:, None] - (tf + np.asarray(rs.fw.p.axles, float) / v)[None, :])
+        sel = np.min(np.abs(xs), axis=1) < 2.0
+        if sel.sum() < 20 * n_bins:
+            continue
+        uv = p.Q * np.interp(xs, x, wv, left=0.0, right=0.0).sum(axis=1)
+        sos = signal.butter(4, [bands[0][0], bands[-1][1]], "bandpass", fs=fs, output="sos")
+        s2, r2 = sosfiltfilt(sos, rs.meas) ** 2, sosfiltfilt(sos, rr.meas) ** 2
+        q = np.quantile(uv[sel], np.linspace(0, 1, n_bins + 1))
+        cen, lev = [], []
+        for a, b in zip(q[:-1], q[1:]):
+            m = sel & (uv >= a) & (uv <= b)
+            if m.sum() < 10 or not np.mean(r2[m]) > 0:
+                continue
+            cen.append(float(np.mean(uv[m])))
+            lev.append(10 * math.log10(np.mean(s2[m]) / np.mean(r2[m]) + 1e-300))
+        if len(lev) < 3 or lev[0] - lev[-1] < CLOSURE_MIN_STEP_DB:
+            continue
+        mid = 0.5 * (lev[0] + lev[-1])
+        k = next(i for i in range(1, len(lev)) if lev[i] < mid)
+        u = cen[k - 1] + (mid - lev[k - 1]) * (cen[k] - cen[k - 1]) / (lev[k] - lev[k - 1])
+        if u > 0:
+            est.append(float(u))
+    if not est:
+        return None
+    return {"gap_m": float(np.exp(np.mean(np.log(est)))), "per_passage_m": est}
+
+
 def contrast_evidence(lc: dict | None) -> dict:
     """The evidence entries of a :func:`load_contrast` result (None: no channel pair)."""
     lc = lc or {}
@@ -171,8 +236,8 @@ class HangingSleeper(Cause):
     name = "hanging_sleeper"
     impact = False
     bias_dominated = ("gap_m",)
-    uses = ("load contrast of the sleeper/rail transfer (claim), band levels (fit), skewness and "
-            "axle-passage amplification of the sleeper channel")
+    uses = ("sleeper/rail transfer with the gap open and closed (claim; its closure gives the gap), band "
+            "levels (fit without a closure), skewness and axle-passage amplification of the sleeper channel")
     # world 2 tuning, round 0 (benchmarks/calibrate_claims.py --agreement): where the void is
     # absent its two fits agreed on t-drift-0 (0.50 and 0.44 mm, gain 8.8 %) and the spurious
     # gaps cluster at 0.4-0.65 mm (t-corrugation-0 0.46/0.65, t-drift-0); where it is present
@@ -198,13 +263,23 @@ class HangingSleeper(Cause):
         return {"skewness_measured": skm, "skewness_model": sks,
                 "axle_passage_amplification": amp,
                 **contrast_evidence(load_contrast(obs.per_passage, p, ext=obs.ext)),
+                "closure_gap_m": (lambda c: None if c is None else c["gap_m"])(closure_gap(obs.per_passage, p, obs.ext)),
                 "score": abs(skm - sks) + max(0.0, (np.median(amp) if amp else 1) - 1)}
 
     def fit(self, ctx: Ctx, base: Extension, ev: dict) -> Fit:
         kind = "time" if self.metric == "impact" else self.metric
         J = lambda e: misfit(ctx, base.merged(e), kind)  # noqa: E731
         cause = self.name
-        x, _ = minimize_scalar(lambda lg: J(Extension(hanging=(0, math.exp(lg), 1.0))), math.log(5e-5), math.log(4e-3), 13)
+        g0 = ((ev or {}).get(cause) or {}).get("closure_gap_m")
+        if g0 is not None and 5e-5 < g0 < 4e-3:
+            # the transfer's closure places the gap (closure_gap); the band levels are flat or
+            # many-valued in the gap where the survey does not resolve the rail (the model's
+            # random-roughness response has no void): on world 2's tuning voids a search of one
+            # grid step around the closure ran to its edge (t-hanging_sleeper-0: 0.89 mm for
+            # 0.50, the closure 0.62) and is not made
+            x = math.log(g0)
+        else:
+            x, _ = minimize_scalar(lambda lg: J(Extension(hanging=(0, math.exp(lg), 1.0))), math.log(5e-5), math.log(4e-3), 13)
         g = math.exp(x)
         return Fit(cause, Extension(hanging=(0, g, 1.0)), {"sleeper": 0, "gap_m": g})
 
