@@ -673,6 +673,11 @@ def residual(ctx: Ctx, ext: Extension):
 #: expected level stay below it. (A running median of the envelope, used before, does not
 #: follow the axle peaks: every axle passage was an "impulse", a joint at the sensor.)
 IMPULSE_DB = 8.0
+#: Percentile of the record's measured power (20 ms windows above IMPACT_HP_HZ) taken as the
+#: level the record holds where the model expects nothing (:func:`impulses`) [%]: the quietest
+#: tenth of a record cut to the passage ± PASSAGE_MARGIN_S lies in its margins, away from the
+#: train's axles.
+IMPULSE_FLOOR_PCT = 10.0
 
 
 def impulses(ctx: Ctx, ext: Extension):
@@ -700,9 +705,20 @@ def impulses(ctx: Ctx, ext: Extension):
     # the expectation over a window 5× longer than the impulse (the random realisations'
     # own scatter over 4 ms would otherwise set the threshold)
     pe = np.convolve(det * det, box, mode="same") + np.convolve(rnd, np.ones(5 * n) / (5 * n), mode="same")
-    pm = np.convolve(sosfiltfilt(hp, r.meas_bp) ** 2, box, mode="same")
-    thr = pe * 10 ** (IMPULSE_DB / 10)
+    mhp = sosfiltfilt(hp, r.meas_bp)
+    pm = np.convolve(mhp ** 2, box, mode="same")
     edge = int(0.1 * fs)
+    # what the record holds where the model expects nothing: the recording chain's noise and
+    # the vibration of wheels far from the sensor (the model's track decays faster than a real
+    # rail's). Without it the expected power falls to ~0 before and after the train and every
+    # noise peak there stood 40-60 dB "above" it (world 2, t-rail_joint-2: all five impulses
+    # of the calibration passage, 0.3-0.8 s after the last axle). Its level: the IMPULSE_FLOOR_PCT
+    # percentile of the measured power in windows 5x the impulse's (~70 degrees of freedom
+    # above 150 Hz: the percentile of pure noise lies ~0.8 of its mean), over the record
+    pq = np.convolve(mhp ** 2, np.ones(5 * n) / (5 * n), mode="same")[edge:pm.size - edge]
+    floor = float(np.percentile(pq, IMPULSE_FLOOR_PCT)) if pq.size else 0.0
+    pe = pe + floor
+    thr = pe * 10 ** (IMPULSE_DB / 10)
     z = np.where((np.arange(pm.size) >= edge) & (np.arange(pm.size) < pm.size - edge), pm / np.maximum(thr, 1e-300), 0.0)
     pk, _ = signal.find_peaks(z, distance=int(0.03 * fs))
     pk = pk[z[pk] > 1.0]
