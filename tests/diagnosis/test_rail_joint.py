@@ -102,3 +102,19 @@ def test_the_axle_offsets_of_the_real_train_may_differ():
     assert abs(ev["axle_scale"] - 1.016) <= 2 * JOINT_TOL_M / AXLES[-1], ev["axle_scale"]
     assert ev["score"] == 1.0 and ev["series"] and ev["axles_per_joint"] == [8, 8], ev
     assert abs(ev["spacing_m"] - L) < 0.03
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_chance_coincidences_of_many_impulses_make_no_series(seed):
+    """One joint felt by six axles and twelve impulses at random times over the passage (what
+    the axles passing the sensor make at 5-6 m/s on world 2, where the model underrates them):
+    mapped through eight axle offsets, the left-over impulses line up by chance, two axles at a
+    time, somewhere among the spacings and joints searched (before the chance count, these
+    six seeds made a series each); the series needs as many axles per joint as chance does
+    not reach (``series_min_axles``), so none is reported, while the joint is."""
+    rng = np.random.default_rng(seed)
+    t_end = T_FIRST + AXLES[-1] / V
+    spurious = rng.uniform(T_FIRST - 0.2, t_end + 0.2, 12)
+    ev = CAUSE.evidence(_obs([(X0, range(0, 6))], spurious=list(spurious)))
+    assert not ev["series"], ev
+    assert ev["axles_with_impulse_there"] >= 6 and abs(ev["best_position_m"] - X0) < JOINT_TOL_M, ev

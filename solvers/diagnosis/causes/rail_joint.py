@@ -42,6 +42,35 @@ SPACING_RANGE_M = (12.0, 30.0)
 #: Half-width of the track around the sensor searched for the joints of a series [m]: a dip
 #: farther away gives the sensor no impulse above the detection (track decay).
 SERIES_REACH_M = 30.0
+#: Largest expected number of chance series in one search [-] (:func:`series_min_axles`).
+SERIES_FALSE_RATE = 0.05
+
+
+def series_min_axles(rem: np.ndarray, sensor_x: float, n_trials: float) -> int:
+    """Fewest axles an extra joint of a series must gather so that chance coincidences of the
+    impulses left over (``rem``: their axle positions, :func:`axle_positions`) make a series in
+    at most SERIES_FALSE_RATE of searches [-].
+
+    Each left-over impulse maps to one position per axle; within the reach those positions lie
+    at a density ρ = (their number)/(2·SERIES_REACH_M) per metre, so a window of ±JOINT_TOL_M
+    holds a Poisson number of them with mean λ = 2·JOINT_TOL_M·ρ (the positions of one impulse
+    are the axle spacings apart, so distinct axles ≤ that count: the bound is conservative).
+    The search tries ``n_trials`` independent windows (spacings over SPACING_RANGE_M in steps
+    of 2·JOINT_TOL_M, times the joints j and the anchors tried); the count k needed is the smallest k ≥ 2 with
+    n_trials·P(N ≥ k) ≤ SERIES_FALSE_RATE. Measured on world 2 (round 0, sleeper channel): at
+    5–6 m/s 13–17 impulses (most of them the axles passing the sensor, which the model
+    underrates there) made "series" of 13.6 m on a control (t-none-0), 19.8 m on a wheel flat
+    (t-wheel_flat-0) and 19.5 m on jointed track of 20.45 m whose joints lie 10 m from the
+    sensor and gave no impulse at all (t-rail_joint-0), each with two axles more than the
+    best single position; with 2 axles per joint a chance series is expected several times
+    per search there."""
+    from scipy import stats
+    n = int(np.sum(np.abs(rem - sensor_x) <= SERIES_REACH_M)) if rem.size else 0
+    lam = 2 * JOINT_TOL_M * n / (2 * SERIES_REACH_M)
+    for k in range(2, (rem.shape[1] if rem.ndim == 2 else 2) + 1):
+        if n_trials * float(stats.poisson.sf(k - 1, lam)) <= SERIES_FALSE_RATE:
+            return k
+    return (rem.shape[1] if rem.ndim == 2 else 2) + 1
 
 
 #: Relative error of the axle offsets of the user's train searched for [-]: a fleet's cars
@@ -69,8 +98,9 @@ def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = Non
     Every axle hits every joint: a joint is a position where the impulses of two axles or more
     meet. A series is a first joint (an *anchor*: a position where axles meet, refined to the
     mean of its matched positions) and a spacing L in SPACING_RANGE_M such that at P + jL
-    (j = ±1, ±2, within SERIES_REACH_M of the sensor) two axles or more have impulses that
-    the anchor does not already explain: one impulse is one axle at one joint, so the ghosts of
+    (j = ±1, ±2, within SERIES_REACH_M of the sensor) enough axles (two or more: as many
+    as chance coincidences of the impulses left over do not reach, :func:`series_min_axles`)
+    have impulses that the anchor does not already explain: one impulse is one axle at one joint, so the ghosts of
     a single joint (its impulses mapped through another axle, at P + d_j − d_k, which for a
     car's bogie centres falls inside 12–30 m) find no impulse left and count nothing. A joint
     missed altogether is allowed (j = ±2). The best series explains the most axle impacts
@@ -108,6 +138,11 @@ def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = Non
         rem = Xk[~m0.any(axis=1)]
         if rem.shape[0] == 0:
             continue
+        # the trials: every anchor, joint j and spacing window; the anchor is a joint of the
+        # series too and needs as many axles as the others
+        k_min = series_min_axles(rem, sensor_x, len(anchors) * len(js) * (SPACING_RANGE_M[1] - SPACING_RANGE_M[0]) / (2 * tol))
+        if int(ax0.sum()) < k_min:
+            continue
         # impacts explained: the anchor's axles, then at each further joint (one impulse
         # used once) the axles with an impulse left, where two or more
         score = np.full(Ls.size, float(ax0.sum()))
@@ -120,7 +155,7 @@ def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = Non
             m = (np.abs(rem[None, :, :] - xj[:, None, None]) < tol) & ~used[:, :, None] & ok[:, None, None]
             axj = m.any(axis=1)
             h = axj.sum(axis=1)
-            conf = h >= 2
+            conf = h >= k_min
             score += np.where(conf, h, 0)
             more |= conf
             union |= axj & conf[:, None]
@@ -130,7 +165,7 @@ def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = Non
         for i in np.flatnonzero(more & (score >= int(cnt.max()) + 2)):
             key = (float(score[i]), int(union[i].sum()), float(Ls[i]))
             if best is None or key > best[0]:
-                best = (key, P, float(Ls[i]), ax0, rem)
+                best = (key, P, float(Ls[i]), ax0, rem, k_min)
     if ti is not None and v and np.size(ti) >= 2:
         t = np.sort(np.asarray(ti, float))
         dt = np.sort((t[None, :] - t[:, None])[np.triu_indices(t.size, 1)])
@@ -143,7 +178,7 @@ def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = Non
             out.update(period_s=lag, spacing_from_period_m=v * lag, period_pairs=int(pairs[k]))
     if best is None:
         return out
-    _, P, L, ax0, rem = best
+    _, P, L, ax0, rem, k_min = best
     # the joints of the series and their matched positions: weighted least squares x_j = x0 + jL
     xs, ns, jj, dev = [P], [int(ax0.sum())], [0], []
     m0 = np.abs(Xk - P) < tol
@@ -155,7 +190,7 @@ def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = Non
         if abs(xj - sensor_x) > SERIES_REACH_M:
             continue
         m = (np.abs(rem - xj) < tol) & ~used[:, None]
-        if m.any(axis=0).sum() < 2:
+        if m.any(axis=0).sum() < k_min:
             continue
         used |= m.any(axis=1)
         xm = float(np.mean(rem[m]))
@@ -177,7 +212,8 @@ def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = Non
     out.update(series=True, spacing_m=float(L_hat), spacing_sigma_m=float(sig),
                series_positions_m=[float(x0 + j * L_hat) for j in jj[order]],
                axles_per_joint=[int(n) for n in np.array(ns)[order]],
-               series_axles=int(union.sum()), series_share=float(union.sum()) / n_ax)
+               series_axles=int(union.sum()), series_share=float(union.sum()) / n_ax,
+               series_min_axles=int(k_min))
     return out
 
 
