@@ -19,10 +19,10 @@ service's own cost (HTTP, database, Dask, result files), not a solver's.
    third round (the scenario in its own table, the dispatch in the submit's thread, the
    worker's end datagram) at load 9-13: main 69-107 ms median, branch 50-69 ms (0.64-0.87 of
    main in five runs), p95 131-299 against 86-215 ms. The 30 ms goal is not shown at that
-   load: ~12 process and thread hand-overs each wait for a core. After the fourth round (the
-   float text of the scenario's profile remembered, one heartbeat thread per worker, the result
-   GET one thread round trip) at load 15-18: 0.62-0.81 of main's median in four runs, the
-   service's CPU per job 5-8 ms lower. The tables are in docs/architecture.md ("where the time goes").
+   load: ~12 process and thread hand-overs each wait for a core. After the fourth round (one
+   heartbeat thread per worker, the result GET one thread round trip, with a float-text memo
+   that was left out at merge) at load 15-18: 0.62-0.81 of main's median in four runs; without
+   the memo at load 2.8: main 44 ms median, 69 ms p95, the branch 43 and 64. The tables are in docs/architecture.md ("where the time goes").
 2. throughput: 20 concurrent clients submit 200 trivial jobs in all and wait for each; all
    must succeed; jobs per second and the peak RSS of the API process and of the whole
    service (API + scheduler + workers) [MiB].
