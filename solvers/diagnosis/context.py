@@ -197,7 +197,7 @@ def _white_power(r, ctx, ext: Extension):
     before the chain factors, times the survey's share ``r.rand_weight(f/v)`` (1 without a
     survey; → 0 at wavelengths the survey resolves, whose response is deterministic)."""
     pre = Extension(speed=ext.speed, t_first=ext.t_first, ballast_factor=ext.ballast_factor,
-                    damping_factor=ext.damping_factor)
+                    damping_factor=ext.damping_factor, unsprung_factor=ext.unsprung_factor)
     key = ("W", ctx.i0, ctx.i1, repr(pre))
     if key not in r.cache:
         if len(r.cache) > 200:
