@@ -638,8 +638,9 @@ def split_data(per_passage):
         cal = Ctx(ra, 0, ra[0].fw.pa.n, va, ta, "passage 0")
         val = Ctx(rb, 0, rb[0].fw.pa.n, vb, tb, "passage 1", partner=cal)
         cal.partner = val
-        how = ("fit on passage 0, validated on passage 1 (a different run; only the flat's "
-               "angular position, which changes from run to run, is refitted there)")
+        how = ("fit on passage 0, validated on passage 1 (a different run; only what changes "
+               "from run to run is refitted there: the flat's angular position and the passing "
+               "consist's unsprung mass)")
         return cal, val, how
     recs, v, t_first = per_passage[0]
     pa = recs[0].fw.pa
