@@ -19,6 +19,7 @@ from dataclasses import replace
 
 from solvers.diagnosis.context import Ctx, misfit
 from solvers.diagnosis.model import Extension
+from solvers.diagnosis.search import minimize_scalar
 
 #: Range of the unsprung-mass factor on the scenario's car [-]: log-symmetric ±25 %, wider than
 #: the spread of one fleet's car types (world 2: 775–950 kg per wheel, 0.91–1.12 of its nominal
@@ -32,7 +33,6 @@ UNSPRUNG_GRID = 5
 def fit_unsprung(ctx: Ctx, ext: Extension, kind: str = "spectrum") -> float:
     """The unsprung-mass factor that, with everything else of ``ext`` fixed, minimises the
     misfit ``kind`` of ``ctx`` [-] (searched in log over :data:`UNSPRUNG_BOUNDS`)."""
-    from solvers.diagnosis.causes.base import minimize_scalar
     lo, hi = (math.log(b) for b in UNSPRUNG_BOUNDS)
     x, _ = minimize_scalar(lambda lu: misfit(ctx, replace(ext, unsprung_factor=math.exp(lu)), kind),
                            lo, hi, n_grid=UNSPRUNG_GRID)

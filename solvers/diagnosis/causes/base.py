@@ -23,11 +23,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
 
 from solvers.diagnosis.context import Ctx, envelope, misfit, sosfiltfilt
 from solvers.diagnosis.inputs import PRIMARY_METRIC
 from solvers.diagnosis.model import Extension
+from solvers.diagnosis.nuisance import fit_unsprung
+from solvers.diagnosis.search import minimize_scalar  # the causes import it from here too
 
 
 @dataclass
@@ -164,7 +165,6 @@ class FactorCause(Cause):
         resonance, solvers.diagnosis.nuisance): factor at the base's mass, the mass at that
         factor, the factor again at that mass (one round of coordinate descent; the mass
         was already fitted on the nominal track, so it moves little unless the track did)."""
-        from solvers.diagnosis.nuisance import fit_unsprung
         u0 = base.unsprung_factor
         f = self._fit_factor(ctx, base, u0)
         u = fit_unsprung(ctx, base.merged(self._ext(base, f, u0)), self.metric)
@@ -176,7 +176,6 @@ class FactorCause(Cause):
     def transfer(self, fit: Fit, val: Ctx, base: Extension) -> Extension:
         """The factor as fitted; the validation passage's unsprung mass refitted there (another
         consist may have passed)."""
-        from solvers.diagnosis.nuisance import fit_unsprung
         f = fit.parameters[self.param]
         u = fit_unsprung(val, base.merged(self._ext(base, f, base.unsprung_factor)), self.metric)
         return self._ext(base, f, u)
@@ -203,15 +202,6 @@ def inside(x0, lo, hi):
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     span = hi - lo
     return np.clip(np.asarray(x0, float), lo + 1e-6 * span, hi - 1e-6 * span)
-
-
-def minimize_scalar(fun, lo, hi, n_grid=9):
-    xs = np.linspace(lo, hi, n_grid)
-    vals = [fun(x) for x in xs]
-    i = int(np.argmin(vals))
-    a, b = xs[max(i - 1, 0)], xs[min(i + 1, n_grid - 1)]
-    r = optimize.minimize_scalar(fun, bounds=(a, b), method="bounded", options={"xatol": (hi - lo) * 1e-3})
-    return (float(r.x), float(r.fun)) if r.fun <= vals[i] else (float(xs[i]), float(vals[i]))
 
 
 def energy_matched_amplitude(ctx, base, make, a0):
