@@ -57,7 +57,6 @@ from solvers.diagnosis.context import WAVEFORM_KNOWN_RMSD, Ctx, make_contexts, m
 from solvers.diagnosis.evidence import evidence
 from solvers.diagnosis.inputs import PRIMARY_METRIC, DiagnosisInput
 from solvers.diagnosis.model import Extension
-from solvers.diagnosis.nuisance import fit_unsprung
 from solvers.diagnosis.uncertainty import (UNCERTAINTY_NOTE, effective_samples,  # noqa: F401  (re-exported)
                                            gauss_newton_covariance, parameter_uncertainty)
 from solvers.diagnosis.verdict import assess, unexplained_residual  # noqa: F401  (re-exported)
@@ -317,11 +316,8 @@ def diagnose_input(inp: DiagnosisInput, progress=None, round0=None) -> dict:
     p, per = make_contexts(inp)
     cal, val, how = split_data(per)
     timing["setup_s"] = time.perf_counter() - t
-    # the passing consist's unsprung mass is a nuisance of every data set (solvers.diagnosis.nuisance)
-    t = time.perf_counter()
-    base = Extension(unsprung_factor=fit_unsprung(cal, Extension()))
-    base_val = Extension(unsprung_factor=fit_unsprung(val, Extension()))
-    timing["unsprung_s"] = time.perf_counter() - t
+    base = Extension()
+    base_val = Extension()
     accepted, rounds = [], []
     arrays_out = {}
     for rnd in range(opt.max_causes):

@@ -27,7 +27,6 @@ import numpy as np
 from solvers.diagnosis.context import Ctx, envelope, misfit, sosfiltfilt
 from solvers.diagnosis.inputs import PRIMARY_METRIC
 from solvers.diagnosis.model import Extension
-from solvers.diagnosis.nuisance import fit_unsprung
 from solvers.diagnosis.search import minimize_scalar  # the causes import it from here too
 
 
@@ -151,34 +150,14 @@ class FactorCause(Cause):
     effect: float = 1.15            # smallest factor that counts as an effect [-]
     effect_rule: str = ""
 
-    def _ext(self, base: Extension, f: float, unsprung: float | None = None) -> Extension:
-        u = base.unsprung_factor if unsprung is None else unsprung
-        return Extension(**{self.field: f * getattr(base, self.field)}, unsprung_factor=u)
-
-    def _fit_factor(self, ctx: Ctx, base: Extension, u: float) -> float:
-        J = self.objective(ctx, base)
-        x, _ = minimize_scalar(lambda lx: J(self._ext(base, math.exp(lx), u)), math.log(self.bounds[0]), math.log(self.bounds[1]))
-        return math.exp(x)
+    def _ext(self, base: Extension, f: float) -> Extension:
+        return Extension(**{self.field: f * getattr(base, self.field)})
 
     def fit(self, ctx: Ctx, base: Extension, ev: dict) -> Fit:
-        """The factor jointly with the passage's unsprung mass (a nuisance: both move the P2
-        resonance, solvers.diagnosis.nuisance): factor at the base's mass, the mass at that
-        factor, the factor again at that mass (one round of coordinate descent; the mass
-        was already fitted on the nominal track, so it moves little unless the track did)."""
-        u0 = base.unsprung_factor
-        f = self._fit_factor(ctx, base, u0)
-        u = fit_unsprung(ctx, base.merged(self._ext(base, f, u0)), self.metric)
-        if u != u0:
-            f = self._fit_factor(ctx, base, u)
-        return Fit(self.name, self._ext(base, f, u), {self.param: f},
-                   nuisance="unsprung-mass factor (the passing consist's wheels) refitted on the validation data")
-
-    def transfer(self, fit: Fit, val: Ctx, base: Extension) -> Extension:
-        """The factor as fitted; the validation passage's unsprung mass refitted there (another
-        consist may have passed)."""
-        f = fit.parameters[self.param]
-        u = fit_unsprung(val, base.merged(self._ext(base, f, base.unsprung_factor)), self.metric)
-        return self._ext(base, f, u)
+        J = self.objective(ctx, base)
+        x, _ = minimize_scalar(lambda lx: J(self._ext(base, math.exp(lx))), math.log(self.bounds[0]), math.log(self.bounds[1]))
+        f = math.exp(x)
+        return Fit(self.name, self._ext(base, f), {self.param: f})
 
     def significant(self, fit: Fit, opt, ev: dict | None = None, bands=None, ctx: Ctx | None = None) -> tuple[bool, str]:
         return abs(math.log(fit.parameters[self.param])) > math.log(self.effect), self.effect_rule
@@ -193,7 +172,7 @@ class FactorCause(Cause):
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         return (np.array([math.log(fit.parameters[self.param])]),
-                lambda z: self._ext(base, math.exp(z[0]), fit.ext.unsprung_factor), [0.02], self.metric,
+                lambda z: self._ext(base, math.exp(z[0])), [0.02], self.metric,
                 lambda z: {self.param: math.exp(z[0])})
 
 
