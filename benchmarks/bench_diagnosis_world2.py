@@ -270,7 +270,7 @@ def write_doc(section: str, text: str):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--set", choices=["t", "h", "v"], help="tuning (t), held-out (h) or second held-out (v)")
+    ap.add_argument("--set", choices=["t", "h", "v", "w"], help="tuning (t), held-out (h), second (v) or third (w) held-out")
     ap.add_argument("--only", help="case id or id prefix")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--flags", choices=FLAG_SETS, default="current")
@@ -283,7 +283,7 @@ def main(argv=None) -> int:
                     help="rebuild the tables from the flag set's stored rows.json (no run)")
     a = ap.parse_args(argv)
     if not a.set and not a.only:
-        ap.error("give --set t|h|v or --only ID")
+        ap.error("give --set t|h|v|w or --only ID")
     cases = seeds.select(a.only, a.set)
     if not cases:
         ap.error(f"no case matches --only {a.only!r} --set {a.set!r}")
@@ -317,7 +317,7 @@ def main(argv=None) -> int:
         store.write_text(json.dumps(merged, indent=1, default=str))
     sets = {c.id[0] for c in cases}
     for s in sorted(sets):
-        name = {"t": "tuning", "h": "held-out", "v": "second held-out"}[s]
+        name = {"t": "tuning", "h": "held-out", "v": "second held-out", "w": "third held-out"}[s]
         stamp = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
         if not partial:                    # the whole set ran
             rr = [r for r in rows if r["id"].startswith(s + "-")]

@@ -254,12 +254,17 @@ def test_cases_are_reproducible_and_complete():
     assert sum(c.label == "none" for c in held) >= 3
     assert sum(c.label == "unexplained" for c in held) >= 3
     assert sum(c.label.startswith("combined:") for c in held) >= 3
-    fresh = [c for c in seeds.CASES if c.id.startswith("v-")]       # the second held-out set
-    for cause in seeds.CATALOGUE:
-        cs = [c for c in fresh if c.label == cause]
-        assert {c.band for c in cs} == set(seeds.BANDS) and {c.survey for c in cs} == {True, False}
-    assert {c.label for c in fresh} >= {"none", "unexplained"}
-    assert not {seeds.draw(c)["site_seed"] for c in fresh} & {seeds.draw(c)["site_seed"] for c in held}
+    sites = {seeds.draw(c)["site_seed"] for c in held}
+    for prefix in ("v-", "w-"):                                      # the second and third held-out sets
+        fresh = [c for c in seeds.CASES if c.id.startswith(prefix)]
+        for cause in seeds.CATALOGUE:
+            cs = [c for c in fresh if c.label == cause]
+            assert {c.band for c in cs} == set(seeds.BANDS) and {c.survey for c in cs} == {True, False}
+        assert {c.label for c in fresh} >= {"none", "unexplained"}
+        assert sum(c.label.startswith("combined:") for c in fresh) == 3
+        own = {seeds.draw(c)["site_seed"] for c in fresh}
+        assert not own & sites, f"{prefix} shares a site with an earlier held-out set"
+        sites |= own
     for c in seeds.CASES[:20]:
         assert seeds.draw(c) == seeds.draw(seeds.BY_ID[c.id])
         v = seeds.draw(c)["true_speeds"]
