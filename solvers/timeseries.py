@@ -302,6 +302,9 @@ def _as_readonly_1d(v: Any) -> np.ndarray:
         a = np.array(v, dtype=float)  # copy: the model owns its data
     except (TypeError, ValueError) as exc:
         raise ValueError(f"must be a 1-D array of numbers ({exc})") from None
+    except OverflowError:  # an integer past the float range (JSON allows any length)
+        raise ValueError("must be a 1-D array of numbers within the float range "
+                         "(an integer here is larger than 1.8e308)") from None
     if a.ndim != 1:
         raise ValueError(f"must be 1-D, got an array of shape {a.shape}")
     a.setflags(write=False)

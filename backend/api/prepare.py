@@ -79,8 +79,11 @@ def non_finite(obj: Any, path: list, out: Optional[list] = None, limit: int = 10
             except (TypeError, OverflowError):
                 pass
             if o and all(type(x) is float or type(x) is int for x in o):  # a record: one fast pass
-                if not all(math.isfinite(x) for x in o):
-                    out.extend(p + [i] for i, x in enumerate(o) if not math.isfinite(x))
+                # only a float can be NaN or infinite; an int is finite however long (and
+                # math.isfinite of an int past 1e308 raises OverflowError: the model's own
+                # validation refuses it then, naming the field)
+                if not all(type(x) is int or math.isfinite(x) for x in o):
+                    out.extend(p + [i] for i, x in enumerate(o) if type(x) is float and not math.isfinite(x))
                 continue
             stack.extend((v, p + [i]) for i, v in reversed(list(enumerate(o))))
     return out[:limit]

@@ -119,6 +119,20 @@ def test_nan_and_infinity_are_refused_naming_the_field(app, path, literal):
     assert n_jobs(app) == n  # nothing stored
 
 
+def test_integer_too_large_for_a_float_is_refused_naming_the_field(app):
+    """A JSON integer of 400 digits among a profile's numbers (it overflowed the finite check
+    into a 500 before): a 422 naming the item, nothing stored."""
+    d = base_scenario()
+    d["analysis"] = {"kind": "time_domain"}
+    d["rail_profile"] = {"position": [0.0, 0.5, 1.0], "elevation": [0.0, "__X__", 0.0]}
+    body = json.dumps({"scenario": d}).replace('"__X__"', "9" * 400)
+    n = n_jobs(app)
+    r = app.post("/api/v1/jobs", content=body, headers={"content-type": "application/json"})
+    assert r.status_code == 422, r.text[:300]
+    assert any(loc.startswith("body.scenario.rail_profile") for loc in locs(r)), r.json()
+    assert n_jobs(app) == n
+
+
 def test_upload_form_fields_are_bounded(app):
     csv = b"a [g]\n0.1\n0.2\n0.3\n"
     for fs in ("1e-300", "nan", "inf", "-5", "1e12"):

@@ -65,7 +65,7 @@ def _non_finite_reference(obj, path, limit=10):
 def test_non_finite_finds_what_the_walk_found(seed):
     from backend.api.prepare import non_finite
     rng = random.Random(seed)
-    doc = {"a": _doc(rng), "b": [_doc(rng) for _ in range(3)], "big": [1e308, 1e308, 1.0],
+    doc = {"a": _doc(rng), "b": [_doc(rng) for _ in range(3)], "big": [1e308, 1e308, 1.0], "huge": [1.0, 10 ** 400, float("nan")],
            "flags": [True, False] * 40}
     assert non_finite(doc, ["body"]) == _non_finite_reference(doc, ["body"])
 
