@@ -27,7 +27,7 @@ import numpy as np
 from solvers.diagnosis.context import Ctx, envelope, misfit, sosfiltfilt
 from solvers.diagnosis.inputs import PRIMARY_METRIC
 from solvers.diagnosis.model import Extension
-from solvers.diagnosis.search import minimize_scalar  # the causes import it from here too
+from solvers.diagnosis.search import minimize_scalar
 
 
 @dataclass

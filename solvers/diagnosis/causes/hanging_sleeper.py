@@ -31,7 +31,8 @@ import math
 import numpy as np
 from scipy import signal
 
-from solvers.diagnosis.causes.base import Cause, Fit, Resolution, minimize_scalar
+from solvers.diagnosis.causes.base import Cause, Fit, Resolution
+from solvers.diagnosis.search import minimize_scalar
 
 #: Largest ratio of two gaps fitted on independent data that counts as the same void [-]: half
 #: the step of the fit's log grid (13 points over 0.05–4 mm, a factor 80^(1/12) = 1.44 apart;

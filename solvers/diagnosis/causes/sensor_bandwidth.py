@@ -10,7 +10,8 @@ import math
 
 import numpy as np
 
-from solvers.diagnosis.causes.base import HALF_BAND, Cause, Fit, Resolution, minimize_scalar
+from solvers.diagnosis.causes.base import HALF_BAND, Cause, Fit, Resolution
+from solvers.diagnosis.search import minimize_scalar
 from solvers.diagnosis.context import Ctx, misfit
 from solvers.diagnosis.model import Extension
 

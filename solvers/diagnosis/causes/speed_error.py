@@ -11,7 +11,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from solvers.diagnosis.causes.base import Cause, Fit, Resolution, minimize_scalar
+from solvers.diagnosis.causes.base import Cause, Fit, Resolution
+from solvers.diagnosis.search import minimize_scalar
 from solvers.diagnosis.context import WAVEFORM_KNOWN_RMSD, Ctx, envelope, envelope_terms, misfit, sosfiltfilt
 from solvers.diagnosis.model import Extension
 
