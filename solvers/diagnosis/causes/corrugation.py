@@ -158,3 +158,101 @@ def _fit_phase(ctx, base, lam, a):
 
 
 CAUSE = Corrugation()
+
+
+# --------------------------------------------------------------------------- line claim basis
+#: False-alarm probability of the line test per passage [-]: the chance that the strongest
+#: random-roughness component in the searched range stands as high as the threshold.
+LINE_FALSE_ALARM = 0.01
+#: Allowance for the level error of the model's expected random spectrum [dB]: the roughness
+#: fit matches the 1/6-octave band levels robustly with a Huber scale of this size
+#: (context.ROUGH_HUBER_DB), so the expectation at one band may be off by about that much.
+LINE_LEVEL_ALLOWANCE_DB = 3.0
+#: The line window: the bins where the model's own corrugation response stands within this
+#: factor of its peak [-] (−10 dB: the line's main lobe, spread by the axles' passage).
+LINE_WINDOW_REL = 0.1
+
+
+def _expected_random(r, ctx: Ctx, base: Extension, rf: dict):
+    """(f, P_measured, P_expected) periodograms of record r over the ctx window: the measured
+    one and the model's expectation without the cause, deterministic response² plus the
+    response to the fitted random roughness (context.fit_roughness: its spectrum × the
+    white-roughness response, which has no phase)."""
+    from solvers.diagnosis.context import _chain_gain2, _periodogram, _white_power, shape_from
+    w = slice(ctx.i0, ctx.i1)
+    f, Pm = _periodogram(r.meas_bp[w], r.fs)
+    _, Pd = _periodogram(sosfiltfilt(r.sos, r.fw.run(base))[w], r.fs)
+    _, Pw = _white_power(r, ctx, base)
+    v = base.speed if base.speed is not None else ctx.speed
+    sh = shape_from(rf, r, f, v)
+    # _white_power already carries the survey's share (rand_weight); shape_from carries it too
+    wgt = r.rand_weight(np.maximum(f, 1e-9) / v)
+    Pr = Pw * sh ** 2 / np.where(wgt > 0, wgt, 1.0)
+    if base.sensor_fc is not None or base.resonance is not None:
+        Pr = Pr * _chain_gain2(f, base, r.fw.pa.location)
+    return f, Pm, Pd + Pr
+
+
+def line_excess(ctx: Ctx, base: Extension, lam: float, a: float, f_at: float | None = None) -> dict:
+    """Level of the measured line of a corrugation of wavelength ``lam`` above the model's
+    expected random spectrum, on one data set (every record: mean in dB).
+
+    The line window is where the model's own response to the corrugation (amplitude ``a``,
+    the axles' passage and the rail's decay spread it over a few bins) stands within
+    LINE_WINDOW_REL of its peak; centred on ``f_at`` (default the passing frequency v/λ of this
+    data set's speed; another frequency gives the same window shifted there, for the test of a
+    line fixed in frequency). Returns {'excess_db', 'per_record_db', 'f_hz', 'window_hz'
+    (width), 'n_cells' (windows of that width in the band the fit searches)}.
+    """
+    from solvers.diagnosis.context import _periodogram, fit_roughness
+    v = base.speed if base.speed is not None else ctx.speed
+    fc = v / lam
+    f_at = fc if f_at is None else f_at
+    key = ("ROUGH_FIT", ctx.i0, ctx.i1, repr(base))
+    r0 = ctx.recs[0]
+    if key not in r0.cache:
+        r0.cache[key] = fit_roughness(ctx, base)
+    rf = r0.cache[key]
+    w = slice(ctx.i0, ctx.i1)
+    out, width, ncell = [], 0.0, 1
+    for r in ctx.recs:
+        f, Pm, Pe = _expected_random(r, ctx, base, rf)
+        yc = sosfiltfilt(r.sos, r.fw.run(base.merged(Extension(corrugation=((lam, a, 0.0),)))))[w] \
+            - sosfiltfilt(r.sos, r.fw.run(base))[w]
+        _, Pc = _periodogram(yc, r.fs)
+        k = int(np.argmin(np.abs(f - fc)))
+        lo_k = max(k - 3, 0)
+        k = lo_k + int(np.argmax(Pc[lo_k:k + 4]))     # the line's peak bin near v/λ
+        thr = LINE_WINDOW_REL * Pc[k]
+        i0 = k
+        while i0 > 0 and Pc[i0 - 1] >= thr:
+            i0 -= 1
+        i1 = k
+        while i1 < Pc.size - 1 and Pc[i1 + 1] >= thr:
+            i1 += 1
+        df = f[1] - f[0]
+        shift = int(round((f_at - f[k]) / df))
+        j0, j1 = i0 + shift, i1 + shift + 1
+        if j0 < 0 or j1 > f.size:
+            continue
+        out.append(10 * math.log10(np.sum(Pm[j0:j1]) / (np.sum(Pe[j0:j1]) + 1e-300) + 1e-300))
+        width = (i1 - i0 + 1) * df
+        f_lo, f_hi = r.bands[0][0], r.bands[1][-1]
+        ncell = max(ncell, int((min(f_hi, v / 0.01) - max(f_lo, v / CORRUGATION_MAX_M)) / width))
+    if not out:
+        return {"excess_db": None, "per_record_db": [], "f_hz": f_at, "window_hz": width, "n_cells": ncell}
+    return {"excess_db": float(np.mean(out)), "per_record_db": out, "f_hz": float(f_at),
+            "window_hz": float(width), "n_cells": int(ncell)}
+
+
+def line_threshold_db(n_cells: int) -> float:
+    """Smallest line excess [dB] that random roughness reaches with probability
+    LINE_FALSE_ALARM over ``n_cells`` independent windows, plus LINE_LEVEL_ALLOWANCE_DB.
+
+    Without the cause, the measured power in a narrow window is the random-roughness response
+    of a short stretch of rail (the stretch every wheel runs over near the sensor): a sum of
+    many contributions, Gaussian, so its periodogram over its expectation is exponential with
+    mean 1 (one complex degree of freedom per independent window; more degrees of freedom in
+    a window only narrow the spread, so one is the cautious count). The largest of N such
+    ratios exceeds x with probability 1 − (1 − e^−x)^N ≈ N e^−x: x = ln(N/α)."""
+    return 10 * math.log10(math.log(max(n_cells, 1) / LINE_FALSE_ALARM)) + LINE_LEVEL_ALLOWANCE_DB

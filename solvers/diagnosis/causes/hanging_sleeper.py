@@ -321,3 +321,88 @@ class HangingSleeper(Cause):
 
 
 CAUSE = HangingSleeper()
+
+
+# --------------------------------------------------------------------------- transfer claim basis
+def ctx_passages(ctx):
+    """[(recs, speed, first-axle time, (i0, i1))] of a data set: the per-passage tuples the
+    transfer functions read, with the data set's sample window (a single passage's halves)."""
+    return [(ctx.recs, ctx.speed, ctx.t_first, (ctx.i0, ctx.i1))]
+
+
+def transfer_misfit(passages, p, gap: float, ext: Extension | None = None, n_bins: int = 10) -> dict | None:
+    """RMS difference [dB] between the measured sleeper/rail transfer and the one a void of
+    ``gap`` [m] predicts, over the states of the seat's load (``gap`` 0: the supported seat).
+
+    Per passage (``passages``: (recs, v, t_first, (i0, i1)) as :func:`ctx_passages`), in each
+    1/3-octave band of [CONTRAST_F_LO, 0.8 f_p] (the load contrast's bands): the samples with
+    every axle farther than UNLOADED_M (gap open) and those with an axle within 2 m, these in
+    n_bins bins of equal count in the voided seat's static deflection u_v (as
+    :func:`closure_gap`); per bin the measured level 10 log10(Σ s²/Σ r²) against the predicted
+    10 log10(φ |H_hang|² + (1 − φ) |H_sup|²) times the channels' chain gains, φ the share of
+    the bin's samples with u_v below the gap (open: the sleeper hangs from the rail). The
+    seat's transfer does not depend on the rail roughness (nor on its phase): it is what a
+    void changes. Returns None without a channel pair or samples, else {'misfit_db',
+    'n_points'}.
+    """
+    from solvers.diagnosis.context import _chain_gain2
+    from solvers.diagnosis.model import void_influence
+    ext = ext or Extension()
+    f_p = math.sqrt(p.k_p / p.m_s) / (2 * math.pi)
+    x, wv, _ = void_influence(p, ext.ballast_factor)
+    res = []
+    for recs, v, tf, (j0, j1) in passages:
+        pair = channel_pair(recs)
+        if pair is None:
+            return None
+        rs, rr = recs[pair[0]], recs[pair[1]]
+        pa, fs = rs.fw.pa, rs.fs
+        bands = [b for b in third_octave_bands(CONTRAST_F_LO, 0.8 * f_p) if b[1] < 0.45 * fs]
+        if not bands:
+            continue
+        t = pa.t0 + np.arange(pa.n) / fs
+        inwin = (np.arange(pa.n) >= j0) & (np.arange(pa.n) < j1)
+        ta = tf + np.asarray(rs.fw.p.axles, float) / v
+        xs = v * (t[:, None] - ta[None, :])
+        dist = np.min(np.abs(xs), axis=1)
+        near = (t > ta.min() - 30.0 / v) & (t < ta.max() + 30.0 / v)
+        sel = inwin & (dist < 2.0)
+        unl = inwin & near & (dist > UNLOADED_M)
+        if sel.sum() < 20 * n_bins or unl.sum() < 8:
+            continue
+        uv = p.Q * np.interp(xs, x, wv, left=0.0, right=0.0).sum(axis=1)
+        q = np.quantile(uv[sel], np.linspace(0, 1, n_bins + 1))
+        groups = [unl] + [sel & (uv >= a) & (uv <= b) for a, b in zip(q[:-1], q[1:])]
+        for lo, hi in bands:
+            sos = signal.butter(4, [lo, hi], "bandpass", fs=fs, output="sos")
+            s2, r2 = sosfiltfilt(sos, rs.meas) ** 2, sosfiltfilt(sos, rr.meas) ** 2
+            fb = np.linspace(lo, hi, 64)
+            sup, hng = seat_transfers(p, 2 * np.pi * fb, ext)
+            chain = np.mean(_chain_gain2(fb, ext, "sleeper") / _chain_gain2(fb, ext, "rail"))
+            hs, hh = np.mean(np.abs(sup) ** 2) * chain, np.mean(np.abs(hng) ** 2) * chain
+            for m in groups:
+                if m.sum() < 8 or not np.sum(r2[m]) > 0:
+                    continue
+                phi = float(np.mean(uv[m] < gap)) if gap > 0 else 0.0
+                meas = 10 * math.log10(np.sum(s2[m]) / np.sum(r2[m]) + 1e-300)
+                res.append(meas - 10 * math.log10(phi * hh + (1 - phi) * hs))
+    if not res:
+        return None
+    return {"misfit_db": float(np.sqrt(np.mean(np.square(res)))), "n_points": len(res)}
+
+
+def transfer_gain(cal, val, p, fit_gap: float, ext: Extension | None = None) -> dict:
+    """Validated gain [%] of a void on the sleeper/rail transfer: the gap from the closure on
+    the calibration data alone (:func:`closure_gap`; the fit's gap where it finds no closure),
+    the gain 100 (1 − misfit(gap)/misfit(0)) of :func:`transfer_misfit` on the validation
+    data, which did not place the gap."""
+    cl = closure_gap([(r, v, tf) for r, v, tf, _ in ctx_passages(cal)], p, ext) if (cal.i0, cal.i1) == (0, cal.recs[0].fw.pa.n) else None
+    gap = cl["gap_m"] if cl is not None else fit_gap
+    m0 = transfer_misfit(ctx_passages(val), p, 0.0, ext)
+    m1 = transfer_misfit(ctx_passages(val), p, gap, ext)
+    if m0 is None or m1 is None or not m0["misfit_db"] > 0:
+        return {"gain_pct": None, "gap_m": gap, "gap_from": "closure" if cl is not None else "fit",
+                "misfit_before_db": None, "misfit_after_db": None}
+    return {"gain_pct": 100.0 * (1 - m1["misfit_db"] / m0["misfit_db"]), "gap_m": gap,
+            "gap_from": "closure on the calibration data" if cl is not None else "the fit",
+            "misfit_before_db": m0["misfit_db"], "misfit_after_db": m1["misfit_db"]}
