@@ -215,6 +215,9 @@ def _summary(accepted, rep) -> str:
         if r.get("claim_basis") == "agreement":
             s += (f", claimed on the agreement of two independent fits (the gain below its {r['min_gain_pct']:.0f} % "
                   f"threshold; {r.get('agreement_reason', '')})")
+        elif r.get("claim_basis") == "evidence":
+            s += (f", claimed on its own evidence (the gain below its {r['min_gain_pct']:.0f} % threshold; "
+                  f"{(r.get('evidence_claim') or {}).get('test', '')})")
         else:
             s += f", claimed on its gain (threshold {r['min_gain_pct']:.0f} %)"
         parts.append(s)

@@ -177,7 +177,7 @@ def _evaluate(cause, cal, val, base, ev, opt, base_val=None) -> dict:
                 "effect_significant": False, "effect_test": "fit failed",
                 "gain_pct": None, "other_gain_pct": None, "calibration_gain_pct": None,
                 "combined_gain_pct": None, "min_gain_pct": opt.min_gain_pct.get(cause, 5.0),
-                "claim_basis": None, "agreement": None, "agreement_reason": "fit failed",
+                "claim_basis": None, "agreement": None, "agreement_reason": "fit failed", "evidence_claim": None,
                 "validation_fit_parameters": {}, "validation_fit_significant": None,
                 "uncertainty": {}, "uncertainty_statistical": {},
                 "extension": {}, "extension_validation": {}, "model_calibration": _ext_to_json(base),
@@ -264,6 +264,19 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
                                          "not tested: " + c.agreement_note if not c.agreement_claims and AGREEMENT_MIN_GAIN_PCT < row["gain_pct"] < row["min_gain_pct"] else
                                          "not tested: validated gain not positive" if row["gain_pct"] <= AGREEMENT_MIN_GAIN_PCT else
                                          "not tested: gain at its threshold, the claim refused on the other view of the data")})
+    # below both: the cause's own evidence, where it has a claim basis that needs no roughness
+    # phase (Cause.evidence_claim: the corrugation's moving line, the void's transfer), on the
+    # validation data; not where the fit spoils the band levels or the known waveform
+    row["evidence_claim"] = None
+    if not row["claimed"] and sig and other_ok and row["gain_pct"] >= -MAX_WORSE_PCT:
+        try:
+            ec = c.evidence_claim(fit, cal, val, base, base_val, row["min_gain_pct"])
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError, IndexError) as exc:
+            log.warning("diagnosis candidate %s: evidence claim failed: %s", cause, exc)
+            ec = {"passed": False, "test": f"failed: {type(exc).__name__}: {exc}"}
+        row["evidence_claim"] = ec
+        if ec is not None and ec["passed"]:
+            row["claimed"], row["claim_basis"] = True, "evidence"
     # 1-σ parameter uncertainty, only for claimed rows (2p extra misfit evaluations each):
     # the statistical one for every continuous parameter; the reported one without the
     # parameters whose truth-world error is dominated by model-form bias (BIAS_DOMINATED)

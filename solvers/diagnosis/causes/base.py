@@ -126,6 +126,15 @@ class Cause:
         """(θ0, θ ↦ Extension, steps, misfit kind, θ ↦ {reported parameter: value}), or None."""
         return None
 
+    def evidence_claim(self, fit: Fit, cal: Ctx, val: Ctx, base: Extension, base_val: Extension,
+                       min_gain_pct: float = 0.0) -> dict | None:
+        """A claim basis on what the cause itself changes, for a cause whose effect the band
+        levels and the waveform cannot show without the roughness's phase (core: the
+        "evidence" basis, tried where the effect test passed and the gain basis did not).
+        Measured on the validation data with the parameters fitted on the calibration data,
+        like every claim. None: the cause has none; else {'passed': bool, 'test': str, ...}."""
+        return None
+
     def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
         """(agree, reason): whether two fits of this cause made independently on two data sets
         (calibration, validation) found the same cause — its key parameters equal within their

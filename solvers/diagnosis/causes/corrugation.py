@@ -96,6 +96,41 @@ class Corrugation(Cause):
         return (d <= tol, f"wavelengths {la * 1e3:.2f} and {lb * 1e3:.2f} mm, {100 * d:.2f} % apart "
                           f"({'<=' if d <= tol else '>'} {100 * tol:.2f} %)")
 
+    def evidence_claim(self, fit: Fit, cal: Ctx, val: Ctx, base: Extension, base_val: Extension,
+                       min_gain_pct: float = 0.0) -> dict:
+        """The line of the fitted wavelength on both passages (:func:`line_excess`): at v/λ
+        of each passage's speed it stands at least :func:`line_threshold_db` above the model's
+        expected random spectrum, and it moves with the speed — at each passage's own v/λ it
+        stands LINE_LEVEL_ALLOWANCE_DB above the same window at the other passage's v/λ (a
+        resonance or any feature fixed in frequency stays where it was; a broadband excess is
+        at both). The two passing frequencies must be more than a line window apart, else
+        the speeds do not tell a moving line from a fixed one and nothing is claimed."""
+        lam, a, _ = fit.ext.corrugation[0]
+        v_c = base.speed if base.speed is not None else cal.speed
+        v_v = base_val.speed if base_val.speed is not None else val.speed
+        e_c, e_v = line_excess(cal, base, lam, a), line_excess(val, base_val, lam, a)
+        x_c = line_excess(cal, base, lam, a, f_at=v_v / lam)
+        x_v = line_excess(val, base_val, lam, a, f_at=v_c / lam)
+        lv = [e_c["excess_db"], e_v["excess_db"], x_c["excess_db"], x_v["excess_db"]]
+        width = max(e_c["window_hz"], e_v["window_hz"])
+        sep = abs(v_c - v_v) / lam
+        out = {"basis": "line", "line_excess_db": lv[:2], "line_fixed_alternative_db": lv[2:],
+               "frequencies_hz": [v_c / lam, v_v / lam], "window_hz": width}
+        if any(x is None for x in lv):
+            return {**out, "passed": False, "test": "line: the window leaves the spectrum"}
+        thr = line_threshold_db(max(e_c["n_cells"], e_v["n_cells"]))
+        ok_l = min(lv[:2]) >= thr
+        ok_m = min(lv[0] - lv[2], lv[1] - lv[3]) >= LINE_LEVEL_ALLOWANCE_DB
+        ok_s = sep > width
+        out["threshold_db"] = thr
+        return {**out, "passed": bool(ok_l and ok_m and ok_s), "test": (
+            f"line at v/λ {lv[0]:+.1f} and {lv[1]:+.1f} dB over the expected random spectrum "
+            f"(calibration, validation; {'>=' if ok_l else '<'} {thr:.1f} dB: P_fa {LINE_FALSE_ALARM:g} over "
+            f"{max(e_c['n_cells'], e_v['n_cells'])} windows + {LINE_LEVEL_ALLOWANCE_DB:.0f} dB); at the other passage's "
+            f"frequency {lv[2]:+.1f} and {lv[3]:+.1f} dB (moves with the speed: {'yes' if ok_m else 'no'}, "
+            f"{LINE_LEVEL_ALLOWANCE_DB:.0f} dB margin); frequencies {sep:.1f} Hz apart "
+            f"({'>' if ok_s else '<='} the {width:.1f} Hz window)")}
+
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         e = fit.ext
         v = ctx.speed

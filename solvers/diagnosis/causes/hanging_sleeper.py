@@ -301,6 +301,24 @@ class HangingSleeper(Cause):
             f"load contrast {c:+.2f} dB ({'>=' if ok_c else '<'} {MIN_LOAD_CONTRAST_DB:.1f} dB; unloaded against loaded, "
             f"below the hanging sleeper's pad resonance)")
 
+    def evidence_claim(self, fit: Fit, cal: Ctx, val: Ctx, base: Extension, base_val: Extension,
+                       min_gain_pct: float = 10.0) -> dict:
+        """The gain on the evidence the void is claimed from: the sleeper/rail transfer's
+        misfit over the seat's load states on the validation data, with the gap from the
+        closure on the calibration data (:func:`transfer_gain`), at least the cause's gain
+        threshold (``min_gain_pct``, options.min_gain_pct: MIN_GAIN_PCT). The band levels cannot show the void without a survey: the
+        model's void acts on its deterministic response, not on its random-roughness one."""
+        p = cal.recs[0].fw.p
+        tg = transfer_gain(cal, val, p, fit.parameters["gap_m"], base_val)
+        need = min_gain_pct
+        g = tg["gain_pct"]
+        if g is None:
+            return {"basis": "transfer", **tg, "passed": False, "test": "transfer: no channel pair or too few samples"}
+        return {"basis": "transfer", **tg, "threshold_pct": need, "passed": bool(g >= need), "test": (
+            f"sleeper/rail transfer on the validation data: misfit {tg['misfit_before_db']:.2f} dB supported, "
+            f"{tg['misfit_after_db']:.2f} dB with a {tg['gap_m'] * 1e3:.3f} mm gap ({tg['gap_from']}): gain "
+            f"{g:.1f} % ({'>=' if g >= need else '<'} {need:.0f} %)")}
+
     def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
         """The same sleeper and gaps within GAP_RATIO."""
         sa, sb = int(a.parameters["sleeper"]), int(b.parameters["sleeper"])
