@@ -41,10 +41,12 @@ def _ctx(speed):
 
 def _claim(monkeypatch, levels, v=(10.0, 12.0), lam=0.05, window=2.0):
     """Corrugation.evidence_claim with line_excess giving ``levels`` [dB]: (own frequency on
-    calibration, on validation, other passage's frequency on calibration, on validation)."""
+    calibration, on validation, other passage's frequency on calibration, on validation), each
+    line found at v/λ of its passage (so the two give one wavelength)."""
     calls = iter(levels)
-    monkeypatch.setattr(corr, "line_excess", lambda ctx, base, lam, a, f_at=None: {
-        "excess_db": next(calls), "window_hz": window, "n_cells": 300})
+    monkeypatch.setattr(corr, "line_excess", lambda ctx, base, lam, a, f_at=None, search_rel=0.0: {
+        "excess_db": next(calls), "window_hz": window, "n_cells": 300,
+        "f_hz": ctx.speed / lam if f_at is None else f_at})
     fit = Fit("corrugation", Extension(corrugation=((lam, 2e-5, 0.0),)), {"wavelength_m": lam})
     return corr.CAUSE.evidence_claim(fit, _ctx(v[0]), _ctx(v[1]), Extension(), Extension())
 

@@ -98,37 +98,48 @@ class Corrugation(Cause):
 
     def evidence_claim(self, fit: Fit, cal: Ctx, val: Ctx, base: Extension, base_val: Extension,
                        min_gain_pct: float = 0.0) -> dict:
-        """The line of the fitted wavelength on both passages (:func:`line_excess`): at v/λ
-        of each passage's speed it stands at least :func:`line_threshold_db` above the model's
-        expected random spectrum, and it moves with the speed — at each passage's own v/λ it
-        stands LINE_LEVEL_ALLOWANCE_DB above the same window at the other passage's v/λ (a
-        resonance or any feature fixed in frequency stays where it was; a broadband excess is
-        at both). The two passing frequencies must be more than a line window apart, else
-        the speeds do not tell a moving line from a fixed one and nothing is claimed."""
+        """The line of the fitted wavelength on both passages (:func:`line_excess`, its
+        window placed at the largest excess within ±LINE_SEARCH_REL of v/λ on each): on each
+        it stands at least :func:`line_threshold_db` above the model's expected random
+        spectrum; the two lines give one wavelength (within a window's relative width); and
+        the line moves with the speed — on each passage it stands LINE_LEVEL_ALLOWANCE_DB
+        above the same window at the other passage's line frequency (a resonance or any
+        feature fixed in frequency stays where it was; a broadband excess is at both). The
+        two line frequencies must be more than a window apart, else the speeds do not tell a
+        moving line from a fixed one and nothing is claimed."""
         lam, a, _ = fit.ext.corrugation[0]
         v_c = base.speed if base.speed is not None else cal.speed
         v_v = base_val.speed if base_val.speed is not None else val.speed
-        e_c, e_v = line_excess(cal, base, lam, a), line_excess(val, base_val, lam, a)
-        x_c = line_excess(cal, base, lam, a, f_at=v_v / lam)
-        x_v = line_excess(val, base_val, lam, a, f_at=v_c / lam)
+        e_c = line_excess(cal, base, lam, a, search_rel=LINE_SEARCH_REL)
+        e_v = line_excess(val, base_val, lam, a, search_rel=LINE_SEARCH_REL)
+        out = {"basis": "line", "line_excess_db": [e_c["excess_db"], e_v["excess_db"]],
+               "frequencies_hz": [e_c["f_hz"], e_v["f_hz"]]}
+        if e_c["excess_db"] is None or e_v["excess_db"] is None:
+            return {**out, "passed": False, "test": "line: the window leaves the spectrum"}
+        x_c = line_excess(cal, base, lam, a, f_at=e_v["f_hz"])
+        x_v = line_excess(val, base_val, lam, a, f_at=e_c["f_hz"])
         lv = [e_c["excess_db"], e_v["excess_db"], x_c["excess_db"], x_v["excess_db"]]
-        width = max(e_c["window_hz"], e_v["window_hz"])
-        sep = abs(v_c - v_v) / lam
-        out = {"basis": "line", "line_excess_db": lv[:2], "line_fixed_alternative_db": lv[2:],
-               "frequencies_hz": [v_c / lam, v_v / lam], "window_hz": width}
+        out["line_fixed_alternative_db"] = lv[2:]
         if any(x is None for x in lv):
             return {**out, "passed": False, "test": "line: the window leaves the spectrum"}
+        width = max(e_c["window_hz"], e_v["window_hz"])
+        lam_c, lam_v = v_c / e_c["f_hz"], v_v / e_v["f_hz"]
+        d_lam = abs(lam_c - lam_v) / (0.5 * (lam_c + lam_v))
+        tol = max(e_c["window_hz"] / e_c["f_hz"], e_v["window_hz"] / e_v["f_hz"])
+        sep = abs(e_c["f_hz"] - e_v["f_hz"])
         thr = line_threshold_db(max(e_c["n_cells"], e_v["n_cells"]))
         ok_l = min(lv[:2]) >= thr
+        ok_w = d_lam <= tol
         ok_m = min(lv[0] - lv[2], lv[1] - lv[3]) >= LINE_LEVEL_ALLOWANCE_DB
         ok_s = sep > width
-        out["threshold_db"] = thr
-        return {**out, "passed": bool(ok_l and ok_m and ok_s), "test": (
-            f"line at v/λ {lv[0]:+.1f} and {lv[1]:+.1f} dB over the expected random spectrum "
-            f"(calibration, validation; {'>=' if ok_l else '<'} {thr:.1f} dB: P_fa {LINE_FALSE_ALARM:g} over "
-            f"{max(e_c['n_cells'], e_v['n_cells'])} windows + {LINE_LEVEL_ALLOWANCE_DB:.0f} dB); at the other passage's "
-            f"frequency {lv[2]:+.1f} and {lv[3]:+.1f} dB (moves with the speed: {'yes' if ok_m else 'no'}, "
-            f"{LINE_LEVEL_ALLOWANCE_DB:.0f} dB margin); frequencies {sep:.1f} Hz apart "
+        out.update(threshold_db=thr, window_hz=width, line_wavelengths_m=[lam_c, lam_v])
+        return {**out, "passed": bool(ok_l and ok_w and ok_m and ok_s), "test": (
+            f"line {lv[0]:+.1f} and {lv[1]:+.1f} dB over the expected random spectrum at "
+            f"{e_c['f_hz']:.1f} and {e_v['f_hz']:.1f} Hz (calibration, validation; {'>=' if ok_l else '<'} {thr:.1f} dB: "
+            f"P_fa {LINE_FALSE_ALARM:g} over {max(e_c['n_cells'], e_v['n_cells'])} windows + {LINE_LEVEL_ALLOWANCE_DB:.0f} dB); "
+            f"wavelengths {lam_c * 1e3:.2f} and {lam_v * 1e3:.2f} mm ({100 * d_lam:.2f} % {'<=' if ok_w else '>'} {100 * tol:.2f} %); "
+            f"at the other passage's frequency {lv[2]:+.1f} and {lv[3]:+.1f} dB (moves with the speed: "
+            f"{'yes' if ok_m else 'no'}, {LINE_LEVEL_ALLOWANCE_DB:.0f} dB margin); {sep:.1f} Hz apart "
             f"({'>' if ok_s else '<='} the {width:.1f} Hz window)")}
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
@@ -206,6 +217,12 @@ LINE_LEVEL_ALLOWANCE_DB = 3.0
 #: The line window: the bins where the model's own corrugation response stands within this
 #: factor of its peak [-] (−10 dB: the line's main lobe, spread by the axles' passage).
 LINE_WINDOW_REL = 0.1
+#: Half-width of the search for the line around the fitted v/λ [-]: the band-level fit places
+#: λ to a few per cent and the time-record refinement does not always keep it (world 2
+#: tuning: t-corrugation-2's calibration fit 1.0 % off, its validation fit 0.1 %), while the
+#: line window at high speed is 0.2 % wide. The search stays inside the band the threshold's
+#: window count covers, so the threshold holds.
+LINE_SEARCH_REL = 0.03
 
 
 def _expected_random(r, ctx: Ctx, base: Extension, rf: dict):
@@ -228,7 +245,8 @@ def _expected_random(r, ctx: Ctx, base: Extension, rf: dict):
     return f, Pm, Pd + Pr
 
 
-def line_excess(ctx: Ctx, base: Extension, lam: float, a: float, f_at: float | None = None) -> dict:
+def line_excess(ctx: Ctx, base: Extension, lam: float, a: float, f_at: float | None = None,
+                search_rel: float = 0.0) -> dict:
     """Level of the measured line of a corrugation of wavelength ``lam`` above the model's
     expected random spectrum, on one data set (every record: mean in dB).
 
@@ -236,8 +254,11 @@ def line_excess(ctx: Ctx, base: Extension, lam: float, a: float, f_at: float | N
     the axles' passage and the rail's decay spread it over a few bins) stands within
     LINE_WINDOW_REL of its peak; centred on ``f_at`` (default the passing frequency v/λ of this
     data set's speed; another frequency gives the same window shifted there, for the test of a
-    line fixed in frequency). Returns {'excess_db', 'per_record_db', 'f_hz', 'window_hz'
-    (width), 'n_cells' (windows of that width in the band the fit searches)}.
+    line fixed in frequency), or, with ``search_rel`` > 0, on the frequency within
+    ±search_rel of it where the excess is largest (the fitted λ is known to a per cent or so,
+    the window at high speed is a few tenths of a per cent wide). Returns {'excess_db',
+    'per_record_db', 'f_hz' (the window's centre), 'window_hz' (width), 'n_cells' (windows of
+    that width in the band the fit searches)}.
     """
     from solvers.diagnosis.context import _periodogram, fit_roughness
     v = base.speed if base.speed is not None else ctx.speed
@@ -249,7 +270,7 @@ def line_excess(ctx: Ctx, base: Extension, lam: float, a: float, f_at: float | N
         r0.cache[key] = fit_roughness(ctx, base)
     rf = r0.cache[key]
     w = slice(ctx.i0, ctx.i1)
-    out, width, ncell = [], 0.0, 1
+    curves, width, ncell, f = [], 0.0, 1, None
     for r in ctx.recs:
         f, Pm, Pe = _expected_random(r, ctx, base, rf)
         yc = sosfiltfilt(r.sos, r.fw.run(base.merged(Extension(corrugation=((lam, a, 0.0),)))))[w] \
@@ -266,18 +287,28 @@ def line_excess(ctx: Ctx, base: Extension, lam: float, a: float, f_at: float | N
         while i1 < Pc.size - 1 and Pc[i1 + 1] >= thr:
             i1 += 1
         df = f[1] - f[0]
-        shift = int(round((f_at - f[k]) / df))
-        j0, j1 = i0 + shift, i1 + shift + 1
-        if j0 < 0 or j1 > f.size:
-            continue
-        out.append(10 * math.log10(np.sum(Pm[j0:j1]) / (np.sum(Pe[j0:j1]) + 1e-300) + 1e-300))
+        # the excess of the window moved so that its peak bin sits at each candidate centre
+        c0 = int(round(f_at / df))
+        h = int(math.ceil(search_rel * f_at / df))
+        cen = np.arange(c0 - h, c0 + h + 1)
+        j0, j1 = cen - (k - i0), cen + (i1 - k) + 1
+        ok = (j0 >= 0) & (j1 <= f.size)
+        cm, ce = np.concatenate([[0.0], np.cumsum(Pm)]), np.concatenate([[0.0], np.cumsum(Pe)])
+        j0c, j1c = np.clip(j0, 0, f.size), np.clip(j1, 0, f.size)
+        x = 10 * np.log10((cm[j1c] - cm[j0c]) / (ce[j1c] - ce[j0c] + 1e-300) + 1e-300)
+        curves.append(np.where(ok, x, np.nan))
         width = (i1 - i0 + 1) * df
         f_lo, f_hi = r.bands[0][0], r.bands[1][-1]
         ncell = max(ncell, int((min(f_hi, v / 0.01) - max(f_lo, v / CORRUGATION_MAX_M)) / width))
-    if not out:
+    if not curves or f is None:
         return {"excess_db": None, "per_record_db": [], "f_hz": f_at, "window_hz": width, "n_cells": ncell}
-    return {"excess_db": float(np.mean(out)), "per_record_db": out, "f_hz": float(f_at),
-            "window_hz": float(width), "n_cells": int(ncell)}
+    cur = np.array(curves)
+    mean = np.mean(cur, axis=0)
+    if not np.isfinite(mean).any():
+        return {"excess_db": None, "per_record_db": [], "f_hz": f_at, "window_hz": width, "n_cells": ncell}
+    i = int(np.nanargmax(mean))
+    return {"excess_db": float(mean[i]), "per_record_db": [float(c[i]) for c in cur],
+            "f_hz": float(cen[i] * (f[1] - f[0])), "window_hz": float(width), "n_cells": int(ncell)}
 
 
 def line_threshold_db(n_cells: int) -> float:
