@@ -70,7 +70,7 @@ def test_a_line_on_one_passage_only_is_not_claimed(monkeypatch):
 
 
 def test_speeds_too_close_to_tell_a_moving_line_are_not_claimed(monkeypatch):
-    """10.0 and 10.05 m/s at 50 mm: 1 Hz apart, inside a 2 Hz line window."""
+    """10.0 and 10.05 m/s at 50 mm: 200 and 201 Hz, the ±3 % search ranges overlap."""
     thr = corr.line_threshold_db(300)
     assert not _claim(monkeypatch, [thr + 10, thr + 10, 0.0, 0.0], v=(10.0, 10.05))["passed"]
 
