@@ -34,7 +34,14 @@ Protocol (docs/diagnosis.md):
    the stiffness and damping factors, whose model-form bias on nominal track agrees with
    itself, nor the void and the resonance, whose spurious fits agree too; world 2 tuning,
    benchmarks/calibrate_claims.py ``--agreement``). The agreement is tested only where the
-   effect test passed and the gain is positive but below the threshold: it costs a second fit. Claimed
+   effect test passed and the gain is positive but below the threshold: it costs a second fit.
+   Below both, a cause with a claim basis on its own evidence (``Cause.evidence_claim``) is
+   claimed on "evidence" when that test passes on the validation data with the calibration
+   fit's parameters, its effect test passed, its primary gain is not below −MAX_WORSE_PCT and
+   the other view is not made worse: the corrugation's line at v/λ on both passages above the
+   model's expected random spectrum, moving with the speed; the void's gain on the sleeper/rail
+   transfer (issue 10: without a survey nearly all of the model is the random-roughness
+   response, which has no phase and no void, so the band levels cannot show either). Claimed
    causes are added greedily (up to ``max_causes``) and the search is repeated on the extended
    model. Nothing claimed → ``none``. What remains is reported as the unexplained residual.
 6. Uncertainty of a claimed finding's parameters: Gauss–Newton covariance of its misfit vector
