@@ -36,19 +36,28 @@ def test_the_line_threshold_is_the_chance_maximum_of_random_roughness():
 
 
 def _ctx(speed):
-    return SimpleNamespace(speed=speed)
+    p = SimpleNamespace(R=0.45, s=0.65)               # world 2's wheel radius and sleeper spacing
+    return SimpleNamespace(speed=speed, recs=[SimpleNamespace(fw=SimpleNamespace(p=p))])
 
 
-def _claim(monkeypatch, levels, v=(10.0, 12.0), lam=0.05, window=2.0):
+def _claim(monkeypatch, levels, v=(10.0, 12.0), lam=0.05, window=2.0, comb_db=0.0):
     """Corrugation.evidence_claim with line_excess giving ``levels`` [dB]: (own frequency on
     calibration, on validation, other passage's frequency on calibration, on validation), each
-    line found at v/λ of its passage (so the two give one wavelength)."""
+    line found at v/λ of its passage; every later window (one wheel-revolution or
+    sleeper-passing step from the line) gives ``comb_db``."""
     calls = iter(levels)
     monkeypatch.setattr(corr, "line_excess", lambda ctx, base, lam, a, f_at=None, search_rel=0.0: {
-        "excess_db": next(calls), "window_hz": window, "n_cells": 300,
+        "excess_db": next(calls, comb_db), "window_hz": window, "n_cells": 300,
         "f_hz": ctx.speed / lam if f_at is None else f_at})
     fit = Fit("corrugation", Extension(corrugation=((lam, 2e-5, 0.0),)), {"wavelength_m": lam})
     return corr.CAUSE.evidence_claim(fit, _ctx(v[0]), _ctx(v[1]), Extension(), Extension())
+
+
+def test_a_member_of_a_comb_that_moves_with_the_speed_is_not_a_corrugation(monkeypatch):
+    """A wheel flat's revolution harmonics k·v/(2πR), the sleeper passing's k·v/s: fixed
+    wavelengths too, but their neighbours one step away are lines as well."""
+    thr = corr.line_threshold_db(300)
+    assert not _claim(monkeypatch, [thr + 5, thr + 5, 0.0, 0.0], comb_db=thr + 1)["passed"]
 
 
 def test_a_line_that_moves_with_the_speed_is_claimed(monkeypatch):

@@ -122,6 +122,19 @@ class Corrugation(Cause):
             return {**out, "passed": False, "test": "line: the window leaves the spectrum"}
         x_c = line_excess(cal, base, lam, a, f_at=e_v["f_hz"])
         x_v = line_excess(val, base_val, lam, a, f_at=e_c["f_hz"])
+        # a member of a comb that moves with the speed is no corrugation: the wheel's revolution
+        # (a flat's impacts: k·v/(2πR)) and the sleeper passing (k·v/s) are fixed wavelengths
+        # too; the line's neighbours one comb step away must not be lines as well
+        prm = cal.recs[0].fw.p
+        steps = {"wheel revolution": 2 * math.pi * prm.R, "sleeper passing": prm.s}
+        comb = {}
+        for what, L in steps.items():
+            lev = []
+            for ctx, b_, v_, e_ in ((cal, base, v_c, e_c), (val, base_val, v_v, e_v)):
+                for sgn in (-1, 1):
+                    n_ = line_excess(ctx, b_, lam, a, f_at=e_["f_hz"] + sgn * v_ / L)["excess_db"]
+                    lev.append(-math.inf if n_ is None else n_)
+            comb[what] = max(lev)
         lv = [e_c["excess_db"], e_v["excess_db"], x_c["excess_db"], x_v["excess_db"]]
         out["line_fixed_alternative_db"] = lv[2:]
         if any(x is None for x in lv):
@@ -135,15 +148,18 @@ class Corrugation(Cause):
         ok_l = min(lv[:2]) >= thr
         ok_m = min(lv[0] - lv[2], lv[1] - lv[3]) >= LINE_LEVEL_ALLOWANCE_DB
         ok_s = sep > width
-        out.update(threshold_db=thr, window_hz=width, line_wavelengths_m=[lam_c, lam_v])
-        return {**out, "passed": bool(ok_l and ok_m and ok_s), "test": (
+        ok_c = all(x < thr for x in comb.values())
+        out.update(threshold_db=thr, window_hz=width, line_wavelengths_m=[lam_c, lam_v], comb_neighbour_db=comb)
+        return {**out, "passed": bool(ok_l and ok_m and ok_s and ok_c), "test": (
             f"line {lv[0]:+.1f} and {lv[1]:+.1f} dB over the expected random spectrum at "
             f"{e_c['f_hz']:.1f} and {e_v['f_hz']:.1f} Hz (calibration, validation; {'>=' if ok_l else '<'} {thr:.1f} dB: "
             f"P_fa {LINE_FALSE_ALARM:g} over {max(e_c['n_cells'], e_v['n_cells'])} windows + {LINE_LEVEL_ALLOWANCE_DB:.0f} dB); "
             f"wavelengths {lam_c * 1e3:.2f} and {lam_v * 1e3:.2f} mm ({100 * d_lam:.2f} % apart); "
             f"at the other passage's frequency {lv[2]:+.1f} and {lv[3]:+.1f} dB (moves with the speed: "
             f"{'yes' if ok_m else 'no'}, {LINE_LEVEL_ALLOWANCE_DB:.0f} dB margin); search ranges {sep:.1f} Hz apart "
-            f"({'>' if ok_s else '<='} the {width:.1f} Hz window)")}
+            f"({'>' if ok_s else '<='} the {width:.1f} Hz window); one comb step away (largest): "
+            + ", ".join(f"{k} {x:+.1f} dB" for k, x in comb.items())
+            + f" ({'all <' if ok_c else 'not all <'} {thr:.1f} dB: {'an isolated line' if ok_c else 'a comb, not a corrugation'})")}
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         e = fit.ext
