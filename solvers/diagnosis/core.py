@@ -38,10 +38,9 @@ Protocol (docs/diagnosis.md):
    Below both, a cause with a claim basis on its own evidence (``Cause.evidence_claim``) is
    claimed on "evidence" when that test passes on the validation data with the calibration
    fit's parameters, its effect test passed, its primary gain is not below −MAX_WORSE_PCT and
-   the other view is not made worse: the corrugation's line at v/λ on both passages above the
-   model's expected random spectrum, moving with the speed; the void's gain on the sleeper/rail
-   transfer (issue 10: without a survey nearly all of the model is the random-roughness
-   response, which has no phase and no void, so the band levels cannot show either). Claimed
+   the other view is not made worse: the void's gain on the sleeper/rail transfer (issue 10:
+   without a survey nearly all of the model is the random-roughness response, which has no
+   phase and no void, so the band levels cannot show it). Claimed
    causes are added greedily (up to ``max_causes``) and the search is repeated on the extended
    model. Nothing claimed → ``none``. What remains is reported as the unexplained residual.
 6. Uncertainty of a claimed finding's parameters: Gauss–Newton covariance of its misfit vector
@@ -272,7 +271,7 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
                                          "not tested: validated gain not positive" if row["gain_pct"] <= AGREEMENT_MIN_GAIN_PCT else
                                          "not tested: gain at its threshold, the claim refused on the other view of the data")})
     # below both: the cause's own evidence, where it has a claim basis that needs no roughness
-    # phase (Cause.evidence_claim: the corrugation's moving line, the void's transfer), on the
+    # phase (Cause.evidence_claim: the void's sleeper/rail transfer), on the
     # validation data; not where the fit spoils the band levels or the known waveform
     row["evidence_claim"] = None
     if not row["claimed"] and sig and other_ok and row["gain_pct"] >= -MAX_WORSE_PCT:

@@ -1,8 +1,8 @@
 """The claim basis on a cause's own evidence (``Cause.evidence_claim``, core's "evidence"
-basis): the corrugation's moving line and the void's gain on the sleeper/rail transfer.
+basis): the void's gain on the sleeper/rail transfer.
 
-Synthetic, no diagnosis run (fast): the line threshold against the statistics it is derived
-from, the line rule on given levels, and the transfer gain on records with a known seat.
+Synthetic, no diagnosis run (fast): the transfer gain on records with a known seat, and the
+orchestrator's rule on a cause whose evidence claim is given.
 """
 from __future__ import annotations
 
@@ -13,75 +13,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from solvers.diagnosis.causes import corrugation as corr
 from solvers.diagnosis.causes import hanging_sleeper as hs
 from solvers.diagnosis.causes.base import Fit
 from solvers.diagnosis.model import Extension
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def test_the_line_threshold_is_the_chance_maximum_of_random_roughness():
-    """Without the cause a window's measured/expected power is exponential (mean 1): the
-    largest of N windows exceeds the threshold (less its level allowance) with probability
-    LINE_FALSE_ALARM. 20 000 draws of N = 200: the binomial 1σ of a 1 % rate is 0.07 %, so
-    4σ = 0.28 % (the approximation N e^-x of 1 − (1 − e^-x)^N is 0.5 % high, within it)."""
-    rng = np.random.default_rng(3)
-    n, trials = 200, 20000
-    x = 10 ** ((corr.line_threshold_db(n) - corr.LINE_LEVEL_ALLOWANCE_DB) / 10)
-    rate = np.mean(rng.exponential(1.0, (trials, n)).max(axis=1) > x)
-    assert rate == pytest.approx(corr.LINE_FALSE_ALARM, abs=4 * math.sqrt(0.01 * 0.99 / trials))
-    # more windows searched, a higher threshold
-    assert corr.line_threshold_db(2000) > corr.line_threshold_db(200)
-
-
-def _ctx(speed):
-    p = SimpleNamespace(R=0.45, s=0.65)               # world 2's wheel radius and sleeper spacing
-    return SimpleNamespace(speed=speed, recs=[SimpleNamespace(fw=SimpleNamespace(p=p))])
-
-
-def _claim(monkeypatch, levels, v=(10.0, 12.0), lam=0.05, window=2.0, comb_db=0.0):
-    """Corrugation.evidence_claim with line_excess giving ``levels`` [dB]: (own frequency on
-    calibration, on validation, other passage's frequency on calibration, on validation), each
-    line found at v/λ of its passage; every later window (one wheel-revolution or
-    sleeper-passing step from the line) gives ``comb_db``."""
-    calls = iter(levels)
-    monkeypatch.setattr(corr, "line_excess", lambda ctx, base, lam, a, f_at=None, search_rel=0.0: {
-        "excess_db": next(calls, comb_db), "window_hz": window, "n_cells": 300,
-        "f_hz": ctx.speed / lam if f_at is None else f_at})
-    fit = Fit("corrugation", Extension(corrugation=((lam, 2e-5, 0.0),)), {"wavelength_m": lam})
-    return corr.CAUSE.evidence_claim(fit, _ctx(v[0]), _ctx(v[1]), Extension(), Extension())
-
-
-def test_a_member_of_a_comb_that_moves_with_the_speed_is_not_a_corrugation(monkeypatch):
-    """A wheel flat's revolution harmonics k·v/(2πR), the sleeper passing's k·v/s: fixed
-    wavelengths too, but their neighbours one step away are lines as well."""
-    thr = corr.line_threshold_db(300)
-    assert not _claim(monkeypatch, [thr + 5, thr + 5, 0.0, 0.0], comb_db=thr + 1)["passed"]
-
-
-def test_a_line_that_moves_with_the_speed_is_claimed(monkeypatch):
-    thr = corr.line_threshold_db(300)
-    assert _claim(monkeypatch, [thr + 5, thr + 1, 0.0, 1.0])["passed"]
-
-
-def test_a_line_fixed_in_frequency_is_not_a_corrugation(monkeypatch):
-    """A resonance: as high at the other passage's passing frequency as at its own."""
-    thr = corr.line_threshold_db(300)
-    assert not _claim(monkeypatch, [thr + 5, thr + 5, thr + 5, thr + 5])["passed"]
-    # a broadband excess (a wheel's impacts, a softer seat) is at both frequencies too
-    assert not _claim(monkeypatch, [thr + 2, thr + 2, thr, thr])["passed"]
-
-
-def test_a_line_on_one_passage_only_is_not_claimed(monkeypatch):
-    thr = corr.line_threshold_db(300)
-    assert not _claim(monkeypatch, [thr + 10, thr - 0.5, 0.0, 0.0])["passed"]
-
-
-def test_speeds_too_close_to_tell_a_moving_line_are_not_claimed(monkeypatch):
-    """10.0 and 10.05 m/s at 50 mm: 200 and 201 Hz, the ±3 % search ranges overlap."""
-    thr = corr.line_threshold_db(300)
-    assert not _claim(monkeypatch, [thr + 10, thr + 10, 0.0, 0.0], v=(10.0, 10.05))["passed"]
 
 
 # ----------------------------------------------------------------------------- the void
