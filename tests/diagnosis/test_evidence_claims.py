@@ -72,3 +72,44 @@ def test_a_linear_seat_gains_nothing_on_the_transfer_whatever_the_gap(gap):
     tg = hs.transfer_gain(cal, val, prm, fit_gap=gap)
     assert tg["gap_from"] == "the fit"                          # no closure on a linear seat
     assert tg["gain_pct"] < 0.0, tg
+
+
+# ----------------------------------------------------------------------------- the orchestrator's rule
+def _row(monkeypatch, *, passed=True, significant=True, time_before=1.0, other_after=1.0, after=0.993):
+    """core._evaluate_fit for the void with the fit, the misfits and the void's own tests
+    given: validation spectrum misfit 1 → ``after`` (0.7 % gain, below the 10 % threshold: the
+    gain basis cannot claim), the other view (time) ``time_before`` → ``other_after``."""
+    from solvers.diagnosis import core
+    from solvers.diagnosis.inputs import DiagnosisOptions
+    fit = Fit("hanging_sleeper", Extension(hanging=(0, 5e-4, 1.0)), {"sleeper": 0, "gap_m": 5e-4})
+    monkeypatch.setattr(core, "fit_cause", lambda cause, ctx, base, ev: fit)
+    monkeypatch.setattr(core, "transfer", lambda f, val, base: f.ext)
+
+    def misfit(ctx, e, kind):
+        with_void = e.hanging is not None
+        if kind == "time":
+            return (other_after if with_void else 1.0) * time_before
+        return after if with_void else 1.0
+    monkeypatch.setattr(core, "misfit", misfit)
+    monkeypatch.setattr(core, "parameter_uncertainty", lambda f, cal, base: {})
+    monkeypatch.setattr(hs.CAUSE, "significant", lambda *a, **k: (significant, "given"))
+    monkeypatch.setattr(hs.CAUSE, "evidence_claim", lambda *a, **k: {"passed": passed, "test": "given"})
+    ctx = SimpleNamespace(recs=[SimpleNamespace(bands=None)])
+    return core._evaluate_fit("hanging_sleeper", ctx, ctx, Extension(), {}, DiagnosisOptions())
+
+
+def test_a_passing_evidence_claim_claims_below_the_gain_threshold(monkeypatch):
+    row = _row(monkeypatch)
+    assert row["gain_pct"] == pytest.approx(0.7) and row["gain_pct"] < row["min_gain_pct"]
+    assert row["claimed"] and row["claim_basis"] == "evidence", row
+
+
+@pytest.mark.parametrize("kw", [dict(passed=False), dict(significant=False),
+                                dict(time_before=0.5, other_after=1.05),   # known waveform made 5 % worse
+                                dict(after=1.05)])                          # band levels made 5 % worse
+def test_no_evidence_claim_without_every_condition(monkeypatch, kw):
+    """Not claimed when the evidence test fails, the effect test fails, the fit spoils the
+    waveform the model predicts (RMSD before < WAVEFORM_KNOWN_RMSD, loss > MAX_WORSE_PCT), or
+    spoils the primary misfit by more than MAX_WORSE_PCT."""
+    row = _row(monkeypatch, **kw)
+    assert not row["claimed"] and row["claim_basis"] is None, row
