@@ -197,7 +197,7 @@ def _white_power(r, ctx, ext: Extension):
     before the chain factors, times the survey's share ``r.rand_weight(f/v)`` (1 without a
     survey; → 0 at wavelengths the survey resolves, whose response is deterministic)."""
     pre = Extension(speed=ext.speed, t_first=ext.t_first, ballast_factor=ext.ballast_factor,
-                    damping_factor=ext.damping_factor)
+                    damping_factor=ext.damping_factor, unsprung_factor=ext.unsprung_factor)
     key = ("W", ctx.i0, ctx.i1, repr(pre))
     if key not in r.cache:
         if len(r.cache) > 200:
@@ -638,8 +638,9 @@ def split_data(per_passage):
         cal = Ctx(ra, 0, ra[0].fw.pa.n, va, ta, "passage 0")
         val = Ctx(rb, 0, rb[0].fw.pa.n, vb, tb, "passage 1", partner=cal)
         cal.partner = val
-        how = ("fit on passage 0, validated on passage 1 (a different run; only the flat's "
-               "angular position, which changes from run to run, is refitted there)")
+        how = ("fit on passage 0, validated on passage 1 (a different run; only what changes "
+               "from run to run is refitted there: the flat's angular position and, for the "
+               "stiffness and damping candidates, the passing consist's unsprung mass)")
         return cal, val, how
     recs, v, t_first = per_passage[0]
     pa = recs[0].fw.pa

@@ -194,6 +194,9 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
     t0 = time.perf_counter()
     base_val = base if base_val is None else base_val
     kind = PRIMARY_METRIC[cause]
+    # a cause that rests on P2 is fitted and scored over the model with the consist's unsprung
+    # mass fitted on each data set (the mass alone earns it no gain); the others over ``base``
+    base, base_val = get(cause).nuisance_base(cal, base), get(cause).nuisance_base(val, base_val)
     fit = fit_cause(cause, cal, base, ev)
     e_cal = base.merged(fit.ext)
     t_ext = transfer(fit, val, base_val)
@@ -316,6 +319,8 @@ def diagnose_input(inp: DiagnosisInput, progress=None, round0=None) -> dict:
     p, per = make_contexts(inp)
     cal, val, how = split_data(per)
     timing["setup_s"] = time.perf_counter() - t
+    # the nominal car: the passing consist's unsprung mass is fitted only for the causes whose
+    # claim rests on P2 (Cause.nuisance_base, in _evaluate_fit; solvers.diagnosis.nuisance)
     base = Extension()
     base_val = Extension()
     accepted, rounds = [], []

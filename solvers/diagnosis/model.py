@@ -132,6 +132,9 @@ class Extension:
     t_first : time the first axle passes the sensor [s] (None: the passage's own) — alignment.
     ballast_factor : multiplier on the ballast stiffness [-] — ``foundation_stiffness``.
     damping_factor : multiplier on pad and ballast damping [-] — ``layer_damping``.
+    unsprung_factor : multiplier on the wheel's unsprung mass [-] — a nuisance of every passage
+        (the consist's cars are not the scenario's nominal car; it sets the wheel–track P2
+        resonance, which a ballast factor would otherwise follow; docs/diagnosis.md).
     sensor_fc, sensor_order : Butterworth low-pass of the recording chain [Hz], [-] — ``sensor_bandwidth``.
     resonance : (f_r [Hz], ζ [-], g [-][, location]): transfer × (1 + g ω²/(ω_r² − ω² + 2iζω_rω))
         — ``unmodelled_resonance``; g = 1 is a light sensor on a resonant mount (base-excited SDOF:
@@ -150,6 +153,7 @@ class Extension:
     t_first: Optional[float] = None
     ballast_factor: float = 1.0
     damping_factor: float = 1.0
+    unsprung_factor: float = 1.0
     sensor_fc: Optional[float] = None
     sensor_order: int = 2
     resonance: Optional[tuple] = None
@@ -168,7 +172,7 @@ class Extension:
         """Combine two extensions (``other`` wins on scalar fields it changes)."""
         d = {}
         base = Extension()
-        for f in ("speed", "t_first", "ballast_factor", "damping_factor", "sensor_fc",
+        for f in ("speed", "t_first", "ballast_factor", "damping_factor", "unsprung_factor", "sensor_fc",
                   "sensor_order", "resonance", "hanging"):
             v = getattr(other, f)
             d[f] = v if v != getattr(base, f) else getattr(self, f)
@@ -318,12 +322,13 @@ def shape(lam, x):
     return np.exp(-lam * ax) * (np.cos(lam * ax) + np.sin(lam * ax))
 
 
-def wheel_receptance(p: Params, omega):
-    """α_W(ω) = 1/D_W [m/N] of one wheel on its primary suspension; inf at ω = 0."""
+def wheel_receptance(p: Params, omega, unsprung_factor: float = 1.0):
+    """α_W(ω) = 1/D_W [m/N] of one wheel on its primary suspension (unsprung mass
+    ``unsprung_factor`` × m1); inf at ω = 0."""
     w = np.asarray(omega, float)
     K2 = p.k2 + 1j * w * p.c2
     with np.errstate(divide="ignore", invalid="ignore"):
-        D = -w ** 2 * p.m1 + K2 * (-w ** 2 * p.m2) / (K2 - w ** 2 * p.m2)
+        D = -w ** 2 * p.m1 * unsprung_factor + K2 * (-w ** 2 * p.m2) / (K2 - w ** 2 * p.m2)
         return 1.0 / D
 
 
@@ -499,7 +504,7 @@ class Forward:
         """
         v = ext.speed if ext.speed is not None else self.pa.speed
         t_first = ext.t_first if ext.t_first is not None else self.pa.t_first
-        key = (v, t_first, ext.ballast_factor, ext.damping_factor)
+        key = (v, t_first, ext.ballast_factor, ext.damping_factor, ext.unsprung_factor)
         if key in self._geo:
             return self._geo[key]
         p, pa = self.p, self.pa
@@ -643,7 +648,7 @@ class Forward:
         p = self.p
         om = 2 * np.pi * f
         alpha, _, rho = track_terms(p, om, ext)
-        aW = wheel_receptance(p, om)
+        aW = wheel_receptance(p, om, ext.unsprung_factor)
         with np.errstate(invalid="ignore", divide="ignore"):
             Kc = 1.0 / (aW + alpha + 1.0 / p.k_c)
         Kc[0] = 0.0
@@ -668,10 +673,10 @@ class Forward:
     def base(self, ext: Extension):
         """Pre-chain response with the profile, no defects (cached)."""
         g = self._geometry(ext)
-        key = (ext.speed, ext.t_first, ext.ballast_factor, ext.damping_factor)
+        key = (ext.speed, ext.t_first, ext.ballast_factor, ext.damping_factor, ext.unsprung_factor)
         if key not in self._base:
-            plain = Extension(speed=ext.speed, t_first=ext.t_first,
-                              ballast_factor=ext.ballast_factor, damping_factor=ext.damping_factor)
+            plain = Extension(speed=ext.speed, t_first=ext.t_first, ballast_factor=ext.ballast_factor,
+                              damping_factor=ext.damping_factor, unsprung_factor=ext.unsprung_factor)
             if len(self._base) > 64:
                 self._base.clear()
             self._base[key] = self._response(g, plain, True)
@@ -683,7 +688,7 @@ class Forward:
         a_dyn = self.base(ext)
         if ext.flats or ext.joints or ext.corrugation:
             only = Extension(speed=ext.speed, t_first=ext.t_first, ballast_factor=ext.ballast_factor,
-                             damping_factor=ext.damping_factor, flats=ext.flats,
+                             damping_factor=ext.damping_factor, unsprung_factor=ext.unsprung_factor, flats=ext.flats,
                              joints=ext.joints, corrugation=ext.corrugation)
             a_dyn = a_dyn + self._response(g, only, False)
         fs = self.pa.fs
@@ -744,7 +749,7 @@ class Forward:
         whole model.
         """
         g = self._geometry(ext)
-        key = ("white", seed, ext.speed, ext.t_first, ext.ballast_factor, ext.damping_factor)
+        key = ("white", seed, ext.speed, ext.t_first, ext.ballast_factor, ext.damping_factor, ext.unsprung_factor)
         if key in self._base:
             return self._base[key]
         X, r = self.white_roughness(ext, seed)

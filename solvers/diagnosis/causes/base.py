@@ -27,6 +27,7 @@ import numpy as np
 from solvers.diagnosis.context import Ctx, envelope, misfit, sosfiltfilt
 from solvers.diagnosis.inputs import PRIMARY_METRIC
 from solvers.diagnosis.model import Extension
+from solvers.diagnosis.nuisance import fit_unsprung, unsprung_base
 from solvers.diagnosis.search import minimize_scalar  # the causes import it from here too
 
 
@@ -91,6 +92,11 @@ class Cause:
     agreement_claims: bool = True
     #: why agreement may or may not be a claim basis for this cause (the calibration's figures)
     agreement_note: str = ""
+    #: whether the cause's claim rests on the wheel–track (P2) resonance, which the passing
+    #: consist's unsprung mass moves too: then the cause is fitted and scored over a model with
+    #: that mass fitted (:meth:`nuisance_base`; solvers.diagnosis.nuisance). False: the
+    #: scenario's nominal car, so the mass cannot move the cause's parameters
+    fits_unsprung: bool = False
 
     @property
     def metric(self) -> str:
@@ -108,6 +114,11 @@ class Cause:
 
     def fit(self, ctx: Ctx, base: Extension, ev: dict) -> Fit:  # pragma: no cover
         raise NotImplementedError
+
+    def nuisance_base(self, ctx: Ctx, base: Extension) -> Extension:
+        """The model this cause is fitted and scored over on ``ctx``: ``base``, with the
+        unsprung mass fitted on ``ctx`` where the cause needs it (:attr:`fits_unsprung`)."""
+        return unsprung_base(ctx, base, self.metric) if self.fits_unsprung else base
 
     def transfer(self, fit: Fit, val: Ctx, base: Extension) -> Extension:
         """The fitted extension for the validation data: only nuisance parameters refitted."""
@@ -149,15 +160,37 @@ class FactorCause(Cause):
     bounds: tuple = (0.2, 5.0)      # factor range searched [-]
     effect: float = 1.15            # smallest factor that counts as an effect [-]
     effect_rule: str = ""
+    fits_unsprung = True            # a softer ballast and a heavier wheel both lower P2
 
-    def _ext(self, base: Extension, f: float) -> Extension:
-        return Extension(**{self.field: f * getattr(base, self.field)})
+    def _ext(self, base: Extension, f: float, unsprung: float | None = None) -> Extension:
+        u = base.unsprung_factor if unsprung is None else unsprung
+        return Extension(**{self.field: f * getattr(base, self.field)}, unsprung_factor=u)
+
+    def _fit_factor(self, ctx: Ctx, base: Extension, u: float) -> float:
+        J = self.objective(ctx, base)
+        x, _ = minimize_scalar(lambda lx: J(self._ext(base, math.exp(lx), u)), math.log(self.bounds[0]), math.log(self.bounds[1]))
+        return math.exp(x)
 
     def fit(self, ctx: Ctx, base: Extension, ev: dict) -> Fit:
-        J = self.objective(ctx, base)
-        x, _ = minimize_scalar(lambda lx: J(self._ext(base, math.exp(lx))), math.log(self.bounds[0]), math.log(self.bounds[1]))
-        f = math.exp(x)
-        return Fit(self.name, self._ext(base, f), {self.param: f})
+        """The factor jointly with the passage's unsprung mass (a nuisance: both move the P2
+        resonance, solvers.diagnosis.nuisance): factor at the base's mass, the mass at that
+        factor, the factor again at that mass (one round of coordinate descent; the mass
+        was already fitted over the base, :meth:`nuisance_base`, so it moves little unless
+        the track did)."""
+        u0 = base.unsprung_factor
+        f = self._fit_factor(ctx, base, u0)
+        u = fit_unsprung(ctx, base.merged(self._ext(base, f, u0)), self.metric)
+        if u != u0:
+            f = self._fit_factor(ctx, base, u)
+        return Fit(self.name, self._ext(base, f, u), {self.param: f},
+                   nuisance="unsprung-mass factor (the passing consist's wheels) refitted on the validation data")
+
+    def transfer(self, fit: Fit, val: Ctx, base: Extension) -> Extension:
+        """The factor as fitted; the validation passage's unsprung mass refitted there (another
+        consist may have passed)."""
+        f = fit.parameters[self.param]
+        u = fit_unsprung(val, base.merged(self._ext(base, f, base.unsprung_factor)), self.metric)
+        return self._ext(base, f, u)
 
     def significant(self, fit: Fit, opt, ev: dict | None = None, bands=None, ctx: Ctx | None = None) -> tuple[bool, str]:
         return abs(math.log(fit.parameters[self.param])) > math.log(self.effect), self.effect_rule
@@ -171,8 +204,11 @@ class FactorCause(Cause):
         return ratio_agree(a.parameters[self.param], b.parameters[self.param], self.effect, self.param)
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
-        return (np.array([math.log(fit.parameters[self.param])]),
-                lambda z: self._ext(base, math.exp(z[0])), [0.02], self.metric,
+        """(log factor, log unsprung factor): the mass is fitted with the factor, so the
+        factor's reported σ is its marginal one, the mass's share of the P2 shift included (the
+        mass itself is a nuisance: not reported)."""
+        return (np.array([math.log(fit.parameters[self.param]), math.log(fit.ext.unsprung_factor)]),
+                lambda z: self._ext(base, math.exp(z[0]), math.exp(z[1])), [0.02, 0.02], self.metric,
                 lambda z: {self.param: math.exp(z[0])})
 
 
