@@ -228,6 +228,8 @@ def _rule_row(monkeypatch, cause, params, opt):
     monkeypatch.setattr(core, "fit_cause", lambda c, ctx, base, ev: Fit(c, ext, dict(params)))
     monkeypatch.setattr(core, "transfer", lambda fit, val, base: ext)
     monkeypatch.setattr(Cause, "retune", lambda self, ctx, e: e)
+    # the stiffness and damping candidates' unsprung-mass fit (a model run) left out too
+    monkeypatch.setattr(Cause, "nuisance_base", lambda self, ctx, base: base)
     monkeypatch.setattr(core, "misfit", lambda ctx, e, k: 0.95 if e == ext else 1.0)
     monkeypatch.setattr(type(REGISTRY[cause]), "significant", lambda self, *a, **k: (True, "stub"))
     ran = []

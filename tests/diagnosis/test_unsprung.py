@@ -115,8 +115,8 @@ def test_the_mass_does_not_reach_a_joint_fit(monkeypatch):
     inp = _world1_input(hidden)
 
     def one(cause):
-        inp.options.causes = [cause]
-        return core.diagnose_input(inp)["rounds"][0][0]
+        opt = inp.options.model_copy(update={"causes": [cause]})
+        return core.diagnose_input(inp.model_copy(update={"options": opt}))["rounds"][0][0]
 
     free = one("rail_joint")
     monkeypatch.setattr(nuisance, "fit_unsprung", lambda ctx, ext, kind="spectrum": UNSPRUNG_BOUNDS[1])
