@@ -768,3 +768,140 @@ def expected_power(ctx: Ctx, ext: Extension, rf: dict, tau: float = 0.05):
         pm = np.convolve(r.meas_bp ** 2, box, mode="same")
         out.append((pm, pe))
     return out
+
+
+# --------------------------------------------------------------------------- impact events
+#: Impact events (docs/diagnosis.md "Impact size from the events"): where the model does not
+#: predict the impact band's waveform (the random roughness there has an unknown phase), an
+#: impact's *size* is read from the events themselves — the largest 4 ms power above
+#: IMPACT_HP_HZ (the impulse detection's window, ~7 degrees of freedom) in a short interval
+#: at each predicted impact (each axle over a joint, each revolution of a flat) — against the
+#: model's prediction of the same statistic: the defect's own peak power plus the expected
+#: largest power of the roughness response in that interval (the model's random-roughness
+#: realisations, the deterministic response and the record's quiet level, as for the impulses).
+EVENT_TAU_S = 0.004
+#: Reach of the impact events around the sensor [m]: an impact farther away gives the sensor
+#: no impulse above the detection (world 2 round 0: nothing at joints 10 and 20 m away when
+#: the eight axles are stacked; the flat's claim test uses the same ±2.5 m).
+EVENT_REACH_M = 2.5
+#: Share of the expected power above IMPACT_HP_HZ that the model's deterministic part must
+#: carry for the impact band's waveform to count as predicted [-]: above it a defect's size
+#: is fitted on the waveform (world 1: a fine survey gives the rail), below it the random
+#: roughness of unknown phase dominates the band and the size is fitted on the events.
+WAVEFORM_RESOLVED_SHARE = 0.5
+
+
+def _box(x, n):
+    return np.convolve(x, np.ones(n) / n, mode="same")
+
+
+def quiet_floor(mhp, fs, n):
+    """The record's quiet level above IMPACT_HP_HZ [(m/s²)²]: the IMPULSE_FLOOR_PCT percentile
+    of its measured power in windows 5× ``n`` samples, the first and last 0.1 s left out
+    (:func:`impulses`)."""
+    edge = int(0.1 * fs)
+    pq = _box(mhp ** 2, 5 * n)[edge:mhp.size - edge]
+    return float(np.percentile(pq, IMPULSE_FLOOR_PCT)) if pq.size else 0.0
+
+
+def impact_band(ctx: Ctx, ext: Extension, rough_ext: Extension | None = None) -> list:
+    """Per record of ``ctx``: the impact band (above IMPACT_HP_HZ) of the measurement and of the
+    model ``ext``: {'fs', 'n' (samples of EVENT_TAU_S), 'pm' (measured 4 ms power), 'det' (the
+    model's deterministic response, high-passed), 'noise' (per random-roughness realisation:
+    4 ms power of deterministic + random response, plus the record's quiet level), 'rnd'
+    (the realisations' mean power), 'floor'}. The roughness spectrum is fitted on ``ctx``
+    with ``rough_ext`` (default ``ext``; :func:`fit_roughness`): with a defect in it, the
+    roughness is what the band levels leave after the defect, which is otherwise counted
+    twice (a record whose impacts dominate the band makes the fitted roughness as loud as
+    them); the deterministic response is ``ext``'s. Cached per window and models."""
+    rough_ext = ext if rough_ext is None else rough_ext
+    key = ("IBAND", ctx.i0, ctx.i1, repr(ext), repr(rough_ext))
+    r0 = ctx.recs[0]
+    if key in r0.cache:
+        return r0.cache[key]
+    rf = fit_roughness(ctx, rough_ext)
+    plain = replace(ext, flats=(), joints=(), corrugation=(), hanging=None)
+    v = ext.speed if ext.speed is not None else ctx.speed
+    out = []
+    for r in ctx.recs:
+        fs = r.fs
+        hp = signal.butter(4, min(IMPACT_HP_HZ, 0.4 * fs) / (fs / 2), "highpass", output="sos")
+        n = max(int(EVENT_TAU_S * fs), 1)
+        det = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.run(ext)))
+        mhp = sosfiltfilt(hp, r.meas_bp)
+        floor = quiet_floor(mhp, fs, n)
+        shape = shape_from(rf, r, r.fw.f, v)
+        noise, rnd = [], 0.0
+        for k in range(N_ROUGH):
+            a = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.random_run(plain, ROUGH_SEED + k, shape)))
+            noise.append(_box((det + a) ** 2, n) + floor)
+            rnd = rnd + a * a / N_ROUGH
+        out.append({"fs": fs, "n": n, "hp": hp, "pm": _box(mhp ** 2, n), "det": det, "noise": noise,
+                    "rnd": rnd, "floor": floor})
+    r0.cache[key] = out
+    return out
+
+
+def deterministic_share(ctx: Ctx, ext: Extension) -> float:
+    """Share of the model's expected power above IMPACT_HP_HZ over the window of ``ctx`` that
+    its deterministic response carries [-] (the rest: the random roughness's expectation and
+    the record's quiet level). Near 1 where a survey gives the rail at the impact band's
+    wavelengths; near 0 where it does not (no survey, or a 0.25 m trolley survey)."""
+    num = den = 0.0
+    for b in impact_band(ctx, ext):
+        w = slice(ctx.i0, ctx.i1)
+        d2 = float(np.sum(b["det"][w] ** 2))
+        num += d2
+        den += d2 + float(np.sum(np.asarray(b["rnd"])[w])) + b["floor"] * (ctx.i1 - ctx.i0)
+    return num / den if den > 0 else 0.0
+
+
+def event_terms(ctx: Ctx, base: Extension, ext: Extension, events, noise_ext: Extension | None = None) -> tuple:
+    """(measured, defect, noise) arrays over ``events`` [(m/s²)²]: the largest measured 4 ms
+    power above IMPACT_HP_HZ in each event's interval; the defect's own largest 4 ms power
+    (the response of ``ext`` less that of ``base``, linear in the defect) near the event's
+    model time; and the expected largest power there without the defect (the mean over the
+    random-roughness realisations of ``base``'s deterministic + random response, plus the
+    quiet level; the roughness spectrum fitted with ``ext``, the defect in the model: with
+    ``noise_ext`` = ``base`` it is the model's expectation without the defect, whose misfit is
+    then that of the measured maxima against the noise alone, on the same intervals). ``events``: (record index, geometric time [s from the record's first
+    sample], half-width of the model's search [s], shift [s], half-width [s]): the defect's
+    largest power is sought over geometric time ± its half-width, and the measured and noise
+    maxima over (the time of that largest power + shift) ± half-width."""
+    bands = impact_band(ctx, base, ext if noise_ext is None else noise_ext)
+    dets = {}
+    pm, q, nz = [], [], []
+    for ir, t_geo, half_mod, shift, half in events:
+        b = bands[ir]
+        fs, n = b["fs"], b["n"]
+        if ir not in dets:
+            r = ctx.recs[ir]
+            de = sosfiltfilt(b["hp"], sosfiltfilt(r.sos, r.fw.run(ext))) - b["det"]
+            dets[ir] = _box(de ** 2, n)
+        N = b["pm"].size
+        cg, hm = int(round(t_geo * fs)), max(int(round(half_mod * fs)), 1)
+        j = slice(max(cg - hm, 0), min(cg + hm + 1, N))
+        if j.start >= j.stop:
+            continue
+        # the model's impact: its defect response's largest power near the event's geometric
+        # time; the data's interval is centred on it (moved by ``shift``: a fleet's axle offsets)
+        seg = dets[ir][j]
+        k = int(np.argmax(seg))
+        c = j.start + k + int(round(shift * fs))
+        h = max(int(round(half * fs)), 1)
+        i = slice(max(c - h, 0), min(c + h + 1, N))
+        if i.start >= i.stop:
+            continue
+        pm.append(float(np.max(b["pm"][i])))
+        q.append(float(seg[k]))
+        nz.append(float(np.mean([np.max(x[i]) for x in b["noise"]])))
+    return np.array(pm), np.array(q), np.array(nz)
+
+
+def event_vector(pm, q, nz, scale: float = 1.0) -> np.ndarray:
+    """Residual [dB] of each impact event, measured over predicted (``scale``·defect + noise),
+    divided by √(number of events): its norm is the RMS event misfit."""
+    if pm.size == 0:
+        return np.zeros(0)
+    d = 10 * np.log10((pm + 1e-30) / (scale * q + nz + 1e-30))
+    return d / math.sqrt(pm.size)
