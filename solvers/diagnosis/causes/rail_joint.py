@@ -109,14 +109,26 @@ def axle_scale(ti, axles, v: float, t_first: float, sensor_x: float) -> tuple[fl
     return best_s[1], best_s[2]
 
 
+#: Half-width of a joint's impact event as a distance along the rail [m]: where the data may
+#: hold the impact the model puts at the fitted dip. The surrogate's impact timing is not
+#: world 2's: at the true dip the surrogate's impact comes 0.48 m (24 ms at 20 m/s) before
+#: world 2's (docs/diagnosis.md, "Jointed track"), and on t-rail_joint-1 the event misfit of
+#: the calibration passage (20.2 m/s) is best with the dip at +0.40 m, that of the validation
+#: passage (24.6 m/s) at +0.15 m (true −0.31 m): the position a passage gives the impact is
+#: known to a few tenths of a metre only, and the other passage's impacts must be found
+#: within that (2·JOINT_TOL_M, 0.24 m, left them 0.25 m outside).
+EVENT_POSITION_TOL_M = 0.5
+
+
 def joint_events(ctx: Ctx, ext: Extension, scale: float = 1.0) -> list:
     """Impact events of the joints of ``ext`` on ``ctx`` (:func:`context.event_terms`): every
     axle over every dip within EVENT_REACH_M of the sensor, on every record, inside the data
     set's window (0.15 s from the record's ends). The model's impact is sought within
     (h + 0.3 m)/v of the axle's geometric passage over the dip's centre (the dip's kinks lie
     at ±h); the data's interval is moved by (s − 1)·d_k/v (the fleet's axle offsets, s the
-    impulses' axle scale, :func:`axle_scale`) and is ±2·JOINT_TOL_M/v wide (the evidence's
-    matching tolerance, both ways), at least ±5 ms."""
+    impulses' axle scale, :func:`axle_scale`) and is ±EVENT_POSITION_TOL_M/v wide, at least
+    ±5 ms. The noise of an event is the model's expected largest roughness power over the
+    same interval, so a wider interval costs sensitivity, never a false impact."""
     r0 = ctx.recs[0]
     p, pa = r0.fw.p, r0.fw.pa
     v = ext.speed if ext.speed is not None else ctx.speed
@@ -124,7 +136,7 @@ def joint_events(ctx: Ctx, ext: Extension, scale: float = 1.0) -> list:
     xs, fs = pa.sensor_x, pa.fs
     lo = max(ctx.i0 / fs, 0.15)
     hi = min(ctx.i1 / fs, pa.n / fs - 0.15)
-    half = max(2 * JOINT_TOL_M / v, 0.005)
+    half = max(EVENT_POSITION_TOL_M / v, 0.005)
     out = []
     for jt in ext.joints:
         h = float(jt[2])
