@@ -807,9 +807,8 @@ def quiet_floor(mhp, fs, n):
 def impact_band(ctx: Ctx, ext: Extension, rough_ext: Extension | None = None) -> list:
     """Per record of ``ctx``: the impact band (above IMPACT_HP_HZ) of the measurement and of the
     model ``ext``: {'fs', 'n' (samples of EVENT_TAU_S), 'pm' (measured 4 ms power), 'det' (the
-    model's deterministic response, high-passed), 'noise' (per random-roughness realisation:
-    4 ms power of deterministic + random response, plus the record's quiet level), 'rnd'
-    (the realisations' mean power), 'floor'}. The roughness spectrum is fitted on ``ctx``
+    model's deterministic response, high-passed), 'rand' (the random-roughness realisations'
+    responses, high-passed), 'rnd' (their mean power), 'floor' (the record's quiet level)}. The roughness spectrum is fitted on ``ctx``
     with ``rough_ext`` (default ``ext``; :func:`fit_roughness`): with a defect in it, the
     roughness is what the band levels leave after the defect, which is otherwise counted
     twice (a record whose impacts dominate the band makes the fitted roughness as loud as
@@ -834,9 +833,9 @@ def impact_band(ctx: Ctx, ext: Extension, rough_ext: Extension | None = None) ->
         noise, rnd = [], 0.0
         for k in range(N_ROUGH):
             a = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.random_run(plain, ROUGH_SEED + k, shape)))
-            noise.append(_box((det + a) ** 2, n) + floor)
+            noise.append(a)
             rnd = rnd + a * a / N_ROUGH
-        out.append({"fs": fs, "n": n, "hp": hp, "pm": _box(mhp ** 2, n), "det": det, "noise": noise,
+        out.append({"fs": fs, "n": n, "hp": hp, "pm": _box(mhp ** 2, n), "det": det, "rand": noise,
                     "rnd": rnd, "floor": floor})
     r0.cache[key] = out
     return out
@@ -857,51 +856,63 @@ def deterministic_share(ctx: Ctx, ext: Extension) -> float:
 
 
 def event_terms(ctx: Ctx, base: Extension, ext: Extension, events, noise_ext: Extension | None = None) -> tuple:
-    """(measured, defect, noise) arrays over ``events`` [(m/s²)²]: the largest measured 4 ms
-    power above IMPACT_HP_HZ in each event's interval; the defect's own largest 4 ms power
-    (the response of ``ext`` less that of ``base``, linear in the defect) near the event's
-    model time; and the expected largest power there without the defect (the mean over the
-    random-roughness realisations of ``base``'s deterministic + random response, plus the
-    quiet level; the roughness spectrum fitted with ``ext``, the defect in the model: with
-    ``noise_ext`` = ``base`` it is the model's expectation without the defect, whose misfit is
-    then that of the measured maxima against the noise alone, on the same intervals). ``events``: (record index, geometric time [s from the record's first
-    sample], half-width of the model's search [s], shift [s], half-width [s]): the defect's
-    largest power is sought over geometric time ± its half-width, and the measured and noise
-    maxima over (the time of that largest power + shift) ± half-width."""
+    """(measured, defect, prediction) of the impact ``events``: the largest measured 4 ms
+    power above IMPACT_HP_HZ in each event's interval [(m/s²)²]; the defect's own largest 4 ms
+    power near the event's model time (the response of ``ext`` less that of ``base``, linear
+    in the defect) [(m/s²)²]; and ``prediction(scale)`` → the model's expectation of the same
+    statistic with the defect's response times ``scale``: the mean over the random-roughness
+    realisations of the largest 4 ms power of deterministic + defect + random response over the
+    same interval around the model's impact, plus the record's quiet level (the roughness
+    spectrum fitted with ``ext``, the defect in the model; with ``noise_ext`` = ``base`` and
+    scale 0 it is the model's expectation without the defect, on the same intervals).
+
+    ``events``: (record index, geometric time [s from the record's first sample], half-width
+    of the model's search [s], shift [s], half-width [s]): the defect's largest power is sought
+    over geometric time ± its half-width; the model's statistic is taken over that time ± the
+    half-width, the data's over (that time + shift) ± the half-width (shift: a fleet's axle
+    offsets, which the model does not have)."""
     bands = impact_band(ctx, base, ext if noise_ext is None else noise_ext)
     dets = {}
-    pm, q, nz = [], [], []
+    pm, q, segs = [], [], []
     for ir, t_geo, half_mod, shift, half in events:
         b = bands[ir]
         fs, n = b["fs"], b["n"]
         if ir not in dets:
             r = ctx.recs[ir]
             de = sosfiltfilt(b["hp"], sosfiltfilt(r.sos, r.fw.run(ext))) - b["det"]
-            dets[ir] = _box(de ** 2, n)
+            dets[ir] = (de, _box(de ** 2, n))
+        de, pde = dets[ir]
         N = b["pm"].size
         cg, hm = int(round(t_geo * fs)), max(int(round(half_mod * fs)), 1)
         j = slice(max(cg - hm, 0), min(cg + hm + 1, N))
         if j.start >= j.stop:
             continue
-        # the model's impact: its defect response's largest power near the event's geometric
-        # time; the data's interval is centred on it (moved by ``shift``: a fleet's axle offsets)
-        seg = dets[ir][j]
-        k = int(np.argmax(seg))
-        c = j.start + k + int(round(shift * fs))
+        k = j.start + int(np.argmax(pde[j]))
         h = max(int(round(half * fs)), 1)
+        c = k + int(round(shift * fs))
         i = slice(max(c - h, 0), min(c + h + 1, N))
-        if i.start >= i.stop:
+        # the model's interval around its own impact, padded by a box length for the 4 ms power
+        m0, m1 = max(k - h - n, 0), min(k + h + n + 1, N)
+        if i.start >= i.stop or m1 - m0 <= 2 * n:
             continue
         pm.append(float(np.max(b["pm"][i])))
-        q.append(float(seg[k]))
-        nz.append(float(np.mean([np.max(x[i]) for x in b["noise"]])))
-    return np.array(pm), np.array(q), np.array(nz)
+        q.append(float(pde[k]))
+        segs.append((b["det"][m0:m1], de[m0:m1], [a[m0:m1] for a in b["rand"]], b["floor"], n,
+                     slice(max(k - h, 0) - m0, min(k + h + 1, N) - m0)))
+
+    def prediction(scale: float = 1.0) -> np.ndarray:
+        out = np.empty(len(segs))
+        for e, (d0, u, rs, fl, n, w) in enumerate(segs):
+            out[e] = float(np.mean([np.max(_box((d0 + scale * u + a) ** 2, n)[w]) for a in rs])) + fl
+        return out
+    return np.array(pm), np.array(q), prediction
 
 
-def event_vector(pm, q, nz, scale: float = 1.0) -> np.ndarray:
-    """Residual [dB] of each impact event, measured over predicted (``scale``·defect + noise),
-    divided by √(number of events): its norm is the RMS event misfit."""
+def event_vector(pm, pred) -> np.ndarray:
+    """Residual [dB] of each impact event, measured over predicted (``pred``: the expected
+    statistic, :func:`event_terms`), divided by √(number of events): its norm is the RMS event
+    misfit."""
+    pm, pred = np.asarray(pm, float), np.asarray(pred, float)
     if pm.size == 0:
         return np.zeros(0)
-    d = 10 * np.log10((pm + 1e-30) / (scale * q + nz + 1e-30))
-    return d / math.sqrt(pm.size)
+    return 10 * np.log10((pm + 1e-30) / (pred + 1e-30)) / math.sqrt(pm.size)

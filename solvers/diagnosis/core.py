@@ -225,12 +225,12 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
         c = get(cause)
         for lab, ctx, e, b, ext_d in (("calibration", cal, e_cal, base, fit.ext), ("validation", val, e_val, base_val, t_ext)):
             evs = c.impact_events(ctx, b, ext_d)
-            pm, q, nz = event_terms(ctx, b, e, evs)
+            pm, _, pred = event_terms(ctx, b, e, evs)
             # before: the model without the defect, its own roughness fit (the defect's energy
             # then in the roughness), on the same intervals
-            pm0, _, nz0 = event_terms(ctx, b, e, evs, noise_ext=b)
-            row[f"{lab}_impact_events_before"] = float(np.linalg.norm(event_vector(pm0, 0.0 * pm0, nz0)))
-            row[f"{lab}_impact_events_after"] = float(np.linalg.norm(event_vector(pm, q, nz)))
+            pm0, _, pred0 = event_terms(ctx, b, e, evs, noise_ext=b)
+            row[f"{lab}_impact_events_before"] = float(np.linalg.norm(event_vector(pm0, pred0(0.0))))
+            row[f"{lab}_impact_events_after"] = float(np.linalg.norm(event_vector(pm, pred())))
             row[f"{lab}_impact_events_n"] = int(pm.size)
             bb, aa = row[f"{lab}_impact_events_before"], row[f"{lab}_impact_events_after"]
             g[(lab, "impact_events")] = 100.0 * (1 - aa / bb) if bb > 0 else 0.0

@@ -159,25 +159,24 @@ EVENT_DEPTH_M = (1e-5, 5e-3)
 def size_joint_on_events(ctx: Ctx, base: Extension, X: float, h: float, L: float | None, scale: float = 1.0):
     """(depth [m], RMS event misfit [dB], number of events) of the dip at X (half-length h,
     series L) from the impact events (:func:`joint_events`, :func:`context.event_terms`), or
-    None without an event. The defect's response is linear in the depth, so its event power
-    is (d/d₀)² times that of a reference dip; the depth minimising the events' dB residuals is
-    found on a grid of 1 % steps in log depth."""
+    None without an event. The defect's response is linear in the depth, so the model's
+    statistic at depth d' is that of a dip d with its response times d'/d; the depth
+    minimising the events' dB residuals is found on a grid of 2 % steps in log depth."""
     d0 = 1e-3
     e0 = _ext(X, d0, h, L)
     evs = joint_events(ctx, e0, scale)
     if not evs:
         return None
-    ds = np.exp(np.arange(math.log(EVENT_DEPTH_M[0]), math.log(EVENT_DEPTH_M[1]) + 1e-9, 0.01))
+    ds = np.exp(np.arange(math.log(EVENT_DEPTH_M[0]), math.log(EVENT_DEPTH_M[1]) + 1e-9, 0.02))
     d = d0
     # the noise of an event is the roughness response with the roughness fitted with the dip in
-    # the model (context.event_terms), so it depends on the depth: three passes (the second and
-    # third moved the depth by < 1 % on the synthetic records of tests/diagnosis/test_impact_events.py)
+    # the model (context.event_terms), so it depends on the depth: three passes (the third moved
+    # the depth by < 2 % on the synthetic records of tests/diagnosis/test_impact_events.py)
     for _ in range(3):
-        pm, q, nz = event_terms(ctx, base, base.merged(_ext(X, d, h, L)), evs)
+        pm, q, pred = event_terms(ctx, base, base.merged(_ext(X, d, h, L)), evs)
         if pm.size == 0 or not np.any(q > 0):
             return None
-        q0 = q * (d0 / d) ** 2
-        J = [float(np.sum(event_vector(pm, q0, nz, (dd / d0) ** 2) ** 2)) for dd in ds]
+        J = [float(np.sum(event_vector(pm, pred(dd / d)) ** 2)) for dd in ds]
         i = int(np.argmin(J))
         d = float(ds[i])
     return d, math.sqrt(J[i]), int(pm.size)

@@ -74,10 +74,10 @@ def size_flat_on_events(ctx: Ctx, base: Extension, axle: int, ph: float):
         evs = flat_events(ctx, e)
         if not evs:
             return None
-        pm, q, nz = event_terms(ctx, base, base.merged(e), evs)
+        pm, _, pred = event_terms(ctx, base, base.merged(e), evs)
         if pm.size == 0:
             return None
-        return float(np.sum(event_vector(pm, q, nz) ** 2)), int(pm.size)
+        return float(np.sum(event_vector(pm, pred()) ** 2)), int(pm.size)
     Ls = np.geomspace(EVENT_LENGTH_M[0], EVENT_LENGTH_M[1], 25)
     vals = [J(float(L)) for L in Ls]
     if any(v is None for v in vals):
