@@ -323,7 +323,10 @@ class RailJoint(Cause):
     impact = True
     bias_dominated = ()
     uses = ("impulse timing (every axle at one track position; on jointed track every axle at "
-            "every joint of a series, 12-30 m apart, and the impulses' period L/v), the waveform")
+            "every joint of a series, 12-30 m apart, and the impulses' period L/v), the waveform "
+            "(position, half-length, spacing; the depth where the model predicts the impact band's waveform), "
+            "the impact events (the depth and the validated gain where it does not: the largest 4 ms power "
+            "above 150 Hz at each axle's passage over the dip against the model's expectation of it, roughness included)")
 
     def evidence(self, obs) -> dict:
         ti, pa, p, v, cal = obs.ti, obs.pa, obs.p, obs.v, obs.cal

@@ -95,7 +95,10 @@ class WheelFlat(Cause):
     name = "wheel_flat"
     impact = True
     bias_dominated = ("length_m", "depth_m", "phase_m")
-    uses = "impulse timing (one wheel's impacts a circumference apart), impact envelope, the waveform"
+    uses = ("impulse timing (one wheel's impacts a circumference apart), the impact envelope (which axle), "
+            "the waveform (phase; the length where the model predicts the impact band's waveform), the impact "
+            "events (the length and the validated gain where it does not: the largest 4 ms power above 150 Hz "
+            "at each revolution's impact against the model's expectation of it, roughness included)")
 
     def evidence(self, obs) -> dict:
         ti, travel, p = obs.ti, obs.travel, obs.p
