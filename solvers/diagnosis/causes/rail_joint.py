@@ -440,7 +440,8 @@ class RailJoint(Cause):
             P["spacing_m"] = L
         how = (f"depth fitted on {sz[2]} impact events (the model's deterministic share of the "
                f"impact band {sh:.2f} < {WAVEFORM_RESOLVED_SHARE}: the roughness's phase unknown there)" if sz is not None
-               else f"depth fitted on the waveform (deterministic share of the impact band {sh:.2f})")
+               else f"depth fitted on the waveform (deterministic share of the impact band {sh:.2f}"
+               + ("" if sh >= WAVEFORM_RESOLVED_SHARE else f"; no impact event of the dip within {EVENT_REACH_M} m of the sensor") + ")")
         return Fit(cause, _ext(X, d, h, L), P, nuisance="", sized_on=sized_on + "; " + how)
 
     def impact_events(self, ctx: Ctx, base: Extension, ext: Extension) -> list:

@@ -230,7 +230,9 @@ def _fit_flat(ctx: Ctx, base: Extension, ev: dict) -> Fit:
     sized_on = f"waveform; length fitted on the waveform (deterministic share of the impact band {sh:.2f})"
     if sh < WAVEFORM_RESOLVED_SHARE:
         sz = size_flat_on_events(ctx, base, axle, ph)
-        if sz is not None:
+        if sz is None:
+            sized_on = sized_on[:-1] + f"; no impact event of the flat within {EVENT_REACH_M} m of the sensor)"
+        else:
             L = sz[0]
             sized_on = (f"impact events; length fitted on {sz[2]} impact events (the model's deterministic "
                         f"share of the impact band {sh:.2f} < {WAVEFORM_RESOLVED_SHARE}: the roughness's phase unknown there)")
