@@ -120,16 +120,14 @@ def test_landing_one_click_runs_default_preset_and_shows_every_plot(page, servic
     seen = wait_succeeded(page)
     assert seen[-1] == 100.0 and page.get_attribute("#job-progress", "value") == "1"
     job_id = page.url.rsplit("/", 1)[-1]
-    # the plots are drawn one after another once the result arrives: wait for every group
-    # (without screenshots nothing else gives the page that time; CI once checked before
-    # the velocity plot was drawn)
+    # every group the result holds is drawn: wait_succeeded waited for the result region's
+    # aria-busy="false", which the job view sets only after renderResult has drawn the groups one
+    # after another (frontend/js/views/job.js), so no further wait is needed (a 30 s poll here
+    # added nothing but 30 s to a failing run; CI once checked before the velocity plot was
+    # drawn, when the test waited for the first plot only)
     want = {f"plot-{g}" for g in groups_of(service, job_id)}
-    end = time.monotonic() + 30
     drawn = {p["id"]: p for p in plots(page, "#result")}
-    while not want <= set(drawn) and time.monotonic() < end:
-        time.sleep(0.2)
-        drawn = {p["id"]: p for p in plots(page, "#result")}
-    assert want <= set(drawn)
+    assert want <= set(drawn), sorted(want - set(drawn))
     for p in drawn.values():
         assert p["points"] > 0, p
         assert all("[" in t for t in p["titles"].values() if t), p["titles"]  # a unit on every axis title
