@@ -91,6 +91,17 @@ def seat_transfers(p, w, ext: Extension | None = None):
     return Kp / (Kp + Kb - w ** 2 * p.m_s), Kp / (Kp - w ** 2 * p.m_s)
 
 
+def sleeper_rail(recs):
+    """One passage's sleeper and rail records, its window, sampling rate and sample times [s]:
+    ``(rs, rr, pa, fs, t)``; None when it lacks either channel."""
+    pair = channel_pair(recs)
+    if pair is None:
+        return None
+    rs, rr = recs[pair[0]], recs[pair[1]]
+    pa, fs = rs.fw.pa, rs.fs
+    return rs, rr, pa, fs, pa.t0 + np.arange(pa.n) / fs
+
+
 def load_contrast(per_passage, p, loaded_m: float = LOADED_M, unloaded_m: float = UNLOADED_M,
                   f_lo: float = CONTRAST_F_LO, ext: Extension | None = None):
     """Load contrast of the measured sleeper/rail transfer, per passage (see the module doc).
@@ -118,12 +129,10 @@ def load_contrast(per_passage, p, loaded_m: float = LOADED_M, unloaded_m: float 
     per, bands_db, unl = [], [], []
     hang_db = None
     for recs, v, tf in per_passage:
-        pair = channel_pair(recs)
-        if pair is None:
+        opened = sleeper_rail(recs)
+        if opened is None:
             return None
-        rs, rr = recs[pair[0]], recs[pair[1]]
-        pa, fs = rs.fw.pa, rs.fs
-        t = pa.t0 + np.arange(pa.n) / fs
+        rs, rr, pa, fs, t = opened
         ta = tf + np.asarray(rs.fw.p.axles, float) / v
         dist = v * np.min(np.abs(t[:, None] - ta[None, :]), axis=1)
         near = (t > ta.min() - 30.0 / v) & (t < ta.max() + 30.0 / v)
@@ -187,14 +196,12 @@ def closure_gap(per_passage, p, ext: Extension | None = None, n_bins: int = 10):
     x, wv, _ = void_influence(p, ext.ballast_factor)
     est = []
     for recs, v, tf in per_passage:
-        pair = channel_pair(recs)
-        if pair is None:
+        opened = sleeper_rail(recs)
+        if opened is None:
             return None
-        rs, rr = recs[pair[0]], recs[pair[1]]
-        pa, fs = rs.fw.pa, rs.fs
+        rs, rr, pa, fs, t = opened
         if bands[-1][1] >= 0.45 * fs:
             continue
-        t = pa.t0 + np.arange(pa.n) / fs
         xs = v * (t[:, None] - (tf + np.asarray(rs.fw.p.axles, float) / v)[None, :])
         sel = np.min(np.abs(xs), axis=1) < 2.0
         if sel.sum() < 20 * n_bins:
@@ -371,15 +378,13 @@ def transfer_misfit(passages, p, gap: float, ext: Extension | None = None, n_bin
     x, wv, _ = void_influence(p, ext.ballast_factor)
     res = []
     for recs, v, tf, (j0, j1) in passages:
-        pair = channel_pair(recs)
-        if pair is None:
+        opened = sleeper_rail(recs)
+        if opened is None:
             return None
-        rs, rr = recs[pair[0]], recs[pair[1]]
-        pa, fs = rs.fw.pa, rs.fs
+        rs, rr, pa, fs, t = opened
         bands = [b for b in third_octave_bands(CONTRAST_F_LO, 0.8 * f_p) if b[1] < 0.45 * fs]
         if not bands:
             continue
-        t = pa.t0 + np.arange(pa.n) / fs
         inwin = (np.arange(pa.n) >= j0) & (np.arange(pa.n) < j1)
         ta = tf + np.asarray(rs.fw.p.axles, float) / v
         xs = v * (t[:, None] - ta[None, :])
