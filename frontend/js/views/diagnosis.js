@@ -167,12 +167,17 @@ export function diagnosisHeadline(manifest, { jobId = "" } = {}) {
     const vb = first[`validation_${m}_before`], va = last[`validation_${m}_after`];
     const total = Number.isFinite(vb) && Number.isFinite(va) && vb > 0 ? 100 * (1 - va / vb) : first.gain_pct;
     const misfit = { time: "time-record misfit (RMSD, paper 000 eq 24)", impact: "impact-envelope misfit (dB, 10 ms above 150 Hz)",
+      impact_events: "impact-event misfit (dB, largest 4 ms power above 150 Hz at each predicted impact)",
       envelope: "power-envelope misfit (dB, 50 ms)" }[m] || "band-level misfit after the roughness fit (dB)";
+    // a claim below the gain threshold rests on something else: say what
+    const basis = first.claim_basis === "evidence" ? `Claimed on its own evidence, not on this gain: ${(first.evidence_claim || {}).test || "the cause's evidence test on the validation data"}.`
+      : first.claim_basis === "agreement" ? `Claimed on the agreement of two independent fits, not on this gain alone: ${first.agreement_reason || "the fit on the validation data agrees with the calibration fit"}.` : "";
     const gainBox = el("div", { id: "diag-gain", style: "flex: 0 1 22rem;", dataset: { gain: String(total) } },
       el("p", { style: S.kicker }, "How much better the extended model is"),
       el("p", { style: S.gain }, `${Math.abs(total).toFixed(1)} % ${total >= 0 ? "better" : "worse"}`),
       el("p", { style: S.gainText }, `Validated gain: ${misfit} on the validation data, which the fit did not see: `,
-        el("strong", {}, `${num(vb)} → ${num(va)}`)));
+        el("strong", {}, `${num(vb)} → ${num(va)}`)),
+      basis ? el("p", { style: S.small, id: "diag-basis" }, basis) : null);
     const { rows, split } = rmsdRows(manifest);
     const tbl = el("table", { id: "diag-rmsd", style: S.table },
       el("caption", { style: "text-align: left; font-weight: 600; padding-bottom: .2rem;" }, "RMSD of the band-passed record, nominal → extended model"),
