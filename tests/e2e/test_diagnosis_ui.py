@@ -261,3 +261,26 @@ def test_diagnosis_from_uploads_names_the_flat_and_shows_the_gain(page, service,
     print(f"diagnosis UI test: uploads and form {t_submit - t_start:.1f} s, job and result page {t_done - t_submit:.1f} s, "
           f"{time.monotonic() - t_start:.1f} s in all; job {job.get('created_at')} -> {job.get('started_at')} -> {job.get('finished_at')}")
 
+
+
+@pytest.mark.parametrize("basis,expect", [
+    ("evidence", "Claimed on its own evidence, not on this gain: validated sleeper/rail transfer gain 55.0 %"),
+    ("agreement", "Claimed on the agreement of two independent fits, not on this gain alone: 0.72 and 0.70 mm agree"),
+    ("gain", None)])
+def test_headline_says_what_a_claim_rests_on(page, service, basis, expect):
+    """A void claimed on its sleeper/rail transfer (validated spectral gain 0.7 %, below its 10 %)
+    must not read as a claim on '0.7 % better' alone: the headline names the basis and its test.
+    The module is rendered with a hand-made finding (a real evidence claim takes a world-2 run)."""
+    row = dict(cause="hanging_sleeper", parameters={"gap_m": 7.24e-4, "sleeper": 0}, claimed=True, claim_basis=basis,
+               evidence_claim={"passed": True, "test": "validated sleeper/rail transfer gain 55.0 % >= 10 %"},
+               agreement_reason="0.72 and 0.70 mm agree", metric="impact_events",
+               validation_impact_events_before=4.1, validation_impact_events_after=4.07, gain_pct=0.7, min_gain_pct=10)
+    manifest = {"diagnosis": {"verdict": "explained", "top_cause": "hanging_sleeper", "accepted": [row]}, "metrics": [], "warnings": []}
+    page.goto(service.url + "/")
+    page.evaluate("""async (m) => { const d = await import('./js/views/diagnosis.js');
+        document.body.replaceChildren(d.diagnosisHeadline(m)); }""", manifest)
+    assert "impact-event misfit" in page.inner_text("#diag-gain")
+    if expect is None:
+        assert page.locator("#diag-basis").count() == 0
+    else:
+        assert expect in page.inner_text("#diag-basis")
