@@ -106,6 +106,25 @@ def cli_args(case_dir: Path, out_dir: Path, flags: str = "current") -> list[str]
     return args
 
 
+
+def diagnosis_input(case_dir: Path, flags: str = "survey"):
+    """The DiagnosisInput that ``trackvib diagnose`` builds for a case folder from
+    :func:`cli_args` (parsed by the CLI's own parser and readers), for the instruments that read
+    the diagnosis's input without running it (benchmarks/void_contrast.py, claim_rows.py)."""
+    from backend import diagnose_cli as dc
+    from backend.cli import build_parser
+    from backend.import_cli import mapping_from_args
+    from solvers.diagnosis.api import _input
+    args = build_parser().parse_args(cli_args(case_dir, Path("/nonexistent-out"), flags)[1:])
+    nominal = dc.load_scenario(args.scenario, args.preset)
+    mapping = mapping_from_args(args)
+    surveys = dc._surveys(args, len(args.files))
+    first = args.first_axle or []
+    ps = [{"records": dc._read(f, args.unit, mapping), "reported_speed": args.speed[i],
+           "first_axle_time": first[i] if first else None, "rail_profile": surveys[i]}
+          for i, f in enumerate(args.files)]
+    return _input(nominal, ps, dc._options(args))
+
 def _command(args: list[str]) -> list[str]:
     assert args[0] == "trackvib"
     return [sys.executable, "-c", "import sys; from backend.cli import main; sys.exit(main())", *args[1:]]

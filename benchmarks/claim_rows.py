@@ -21,12 +21,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from backend import diagnose_cli as dc  # noqa: E402
-from backend.cli import build_parser  # noqa: E402
-from backend.import_cli import mapping_from_args  # noqa: E402
-from benchmarks.bench_diagnosis_world2 import cli_args  # noqa: E402
+from benchmarks.bench_diagnosis_world2 import diagnosis_input  # noqa: E402
 from solvers.diagnosis import core  # noqa: E402
-from solvers.diagnosis.api import _input  # noqa: E402
 from solvers.diagnosis.context import make_contexts, split_data  # noqa: E402
 from solvers.diagnosis.evidence import evidence  # noqa: E402
 from solvers.diagnosis.model import Extension  # noqa: E402
@@ -35,16 +31,7 @@ from tests.diagnosis.world2 import generate, seeds  # noqa: E402
 
 def case_input(case_dir: Path):
     """The DiagnosisInput ``trackvib diagnose`` builds for a case folder (flag set survey)."""
-    argv = cli_args(case_dir, Path("/nonexistent-out"), "survey")[1:]
-    args = build_parser().parse_args(argv)
-    nominal = dc.load_scenario(args.scenario, args.preset)
-    mapping = mapping_from_args(args)
-    surveys = dc._surveys(args, len(args.files))
-    first = args.first_axle or []
-    ps = [{"records": dc._read(f, args.unit, mapping), "reported_speed": args.speed[i],
-           "first_axle_time": first[i] if first else None, "rail_profile": surveys[i]}
-          for i, f in enumerate(args.files)]
-    return _input(nominal, ps, dc._options(args))
+    return diagnosis_input(case_dir, "survey")
 
 
 def rows_of(case_dir: Path, causes: list[str]) -> list[dict]:

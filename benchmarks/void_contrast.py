@@ -24,11 +24,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from backend import diagnose_cli as dc  # noqa: E402
-from backend.cli import build_parser  # noqa: E402
-from backend.import_cli import mapping_from_args  # noqa: E402
-from benchmarks.bench_diagnosis_world2 import cli_args  # noqa: E402
-from solvers.diagnosis.api import _input  # noqa: E402
+from benchmarks.bench_diagnosis_world2 import diagnosis_input  # noqa: E402
 from solvers.diagnosis.causes.hanging_sleeper import CAUSE, contrast_evidence, load_contrast  # noqa: E402
 from solvers.diagnosis.context import make_contexts  # noqa: E402
 from tests.diagnosis.world2 import generate, seeds  # noqa: E402
@@ -36,16 +32,7 @@ from tests.diagnosis.world2 import generate, seeds  # noqa: E402
 
 def case_contrast(case_dir: Path) -> dict | None:
     """load_contrast of one case folder, on the input ``trackvib diagnose`` would build."""
-    argv = cli_args(case_dir, Path("/nonexistent-out"), "survey")[1:]
-    args = build_parser().parse_args(argv)
-    nominal = dc.load_scenario(args.scenario, args.preset)
-    mapping = mapping_from_args(args)
-    surveys = dc._surveys(args, len(args.files))
-    first = args.first_axle or []
-    ps = [{"records": dc._read(f, args.unit, mapping), "reported_speed": args.speed[i],
-           "first_axle_time": first[i] if first else None, "rail_profile": surveys[i]}
-          for i, f in enumerate(args.files)]
-    p, per = make_contexts(_input(nominal, ps, dc._options(args)))
+    p, per = make_contexts(diagnosis_input(case_dir, "survey"))
     return load_contrast(per, p)
 
 
