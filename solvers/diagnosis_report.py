@@ -28,9 +28,9 @@ from solvers.diagnosis_schema import CAUSES, NONE, PRIMARY_METRIC, UNEXPLAINED
 #: the nominal model explains it; or the final model does not explain it (docs/diagnosis.md).
 Verdict = Literal["explained", "none", "unexplained"]
 #: The misfits a cause can be judged on (solvers.diagnosis_schema.PRIMARY_METRIC).
-MisfitKind = Literal["time", "spectrum", "envelope", "impact", "impact_events"]
+MisfitKind = Literal["time", "spectrum", "envelope", "impact"]
 #: Unit of each misfit: the RMSD of paper 000 eq 24 is relative; the others are RMS level differences.
-MISFIT_UNITS = {"time": "-", "spectrum": "dB", "envelope": "dB", "impact": "dB", "impact_events": "dB"}
+MISFIT_UNITS = {"time": "-", "spectrum": "dB", "envelope": "dB", "impact": "dB"}
 CauseName = Literal[CAUSES]  # type: ignore[valid-type]
 CauseOrVerdict = Literal[CAUSES + (NONE, UNEXPLAINED)]  # type: ignore[valid-type]
 
@@ -94,8 +94,7 @@ class Finding(_ReportModel):
 
     cause: CauseName = Field(..., description="Candidate cause, a name of the catalogue (solvers.diagnosis_schema.CAUSES) [-]")
     rank: Optional[int] = Field(None, ge=1, description="Rank among the first round's candidates (1 = best; in 'findings' only, null in 'accepted' and 'rounds') [-]")
-    metric: MisfitKind = Field(..., description="The cause's primary misfit, on which gain_pct is measured: time [-], spectrum, envelope, impact or impact_events [dB] (an impact cause sized on its events is judged on them) [-]")
-    sized_on: str = Field("", description="Impact causes: what the defect's size was fitted on ('waveform' or 'impact events') and why [-]")
+    metric: MisfitKind = Field(..., description="The cause's primary misfit, on which gain_pct is measured: time [-], spectrum, envelope or impact [dB] [-]")
     parameters: dict[str, ParameterValue] = Field(default_factory=dict, description="Fitted parameters, name → value; the name's suffix gives the unit (length_m [m], frequency_hz [Hz], true_speed_m_s [m/s]; factors, ratios and indices dimensionless); empty when the fit failed [unit of each name]")
     nuisance: str = Field("", description="What is refitted per passage on the validation data (e.g. a flat's angular position) [-]")
     channel_location: Optional[Literal["sleeper", "rail"]] = Field(None, description="The one channel the fitted effect acts on, by its sensor's location (a sensor-mount resonance); null: every channel [-]")
@@ -133,12 +132,6 @@ class Finding(_ReportModel):
     validation_envelope_after: Optional[float] = Field(None, description="RMS difference of the 50 ms power envelopes, validation data, with this cause [dB]")
     validation_impact_before: Optional[float] = Field(None, description="RMS difference of the 10 ms power envelopes above 150 Hz, validation data, without this cause [dB]")
     validation_impact_after: Optional[float] = Field(None, description="RMS difference of the 10 ms power envelopes above 150 Hz, validation data, with this cause [dB]")
-    calibration_impact_events_before: Optional[float] = Field(None, description="RMS dB residual of the impact events (largest 4 ms power above 150 Hz at each predicted impact against the expected largest roughness power there), calibration data, without this cause [dB]")
-    calibration_impact_events_after: Optional[float] = Field(None, description="The same with this cause (the defect's peak power added) [dB]")
-    calibration_impact_events_n: Optional[int] = Field(None, ge=0, description="Number of impact events (impacts × records) on the calibration data [-]")
-    validation_impact_events_before: Optional[float] = Field(None, description="RMS dB residual of the impact events, validation data, without this cause [dB]")
-    validation_impact_events_after: Optional[float] = Field(None, description="The same with this cause [dB]")
-    validation_impact_events_n: Optional[int] = Field(None, ge=0, description="Number of impact events on the validation data [-]")
     uncertainty: dict[str, float] = Field(default_factory=dict, description="Reported 1-sigma per parameter, in the parameter's unit (claimed findings; none for bias-dominated parameters) [unit of each name]")
     uncertainty_statistical: dict[str, float] = Field(default_factory=dict, description="Statistical 1-sigma of every continuous parameter (Gauss-Newton, residual autocorrelation), bias-dominated ones included [unit of each name]")
     uncertainty_note: str = Field("", description="How the uncertainty was computed and what it excludes [-]")

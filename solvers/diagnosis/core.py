@@ -59,8 +59,7 @@ from solvers.config import Scenario, with_changes
 from solvers.diagnosis.causes import REGISTRY, Fit, get
 from solvers.diagnosis.causes.base import Resolution
 from solvers.diagnosis.causes.rail_joint import JOINT_AXLE_SHARE  # noqa: F401  (re-exported)
-from solvers.diagnosis.context import (WAVEFORM_KNOWN_RMSD, Ctx, event_terms, event_vector, make_contexts, misfit,
-                                       split_data)
+from solvers.diagnosis.context import WAVEFORM_KNOWN_RMSD, Ctx, make_contexts, misfit, split_data
 from solvers.diagnosis.evidence import evidence
 from solvers.diagnosis.inputs import PRIMARY_METRIC, DiagnosisInput
 from solvers.diagnosis.model import Extension
@@ -227,24 +226,6 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
             b, a = row[f"{lab}_{k}_before"], row[f"{lab}_{k}_after"]
             g[(lab, k)] = 100.0 * (1 - a / b) if b > 0 else 0.0
     other = "spectrum" if kind in ("time", "envelope", "impact") else "time"
-    row["sized_on"] = fit.sized_on
-    if fit.sized_on.startswith("impact events"):
-        # an impact sized on its events is judged on them: the same events (the defect's
-        # predicted impacts on each data set) before and after, on the data the fit did not see
-        c = get(cause)
-        for lab, ctx, e, b, ext_d in (("calibration", cal, e_cal, base, fit.ext), ("validation", val, e_val, base_val, t_ext)):
-            evs = c.impact_events(ctx, b, ext_d)
-            pm, _, pred = event_terms(ctx, b, e, evs)
-            # before: the model without the defect, its own roughness fit (the defect's energy
-            # then in the roughness), on the same intervals
-            pm0, _, pred0 = event_terms(ctx, b, e, evs, noise_ext=b)
-            row[f"{lab}_impact_events_before"] = float(np.linalg.norm(event_vector(pm0, pred0(0.0))))
-            row[f"{lab}_impact_events_after"] = float(np.linalg.norm(event_vector(pm, pred())))
-            row[f"{lab}_impact_events_n"] = int(pm.size)
-            bb, aa = row[f"{lab}_impact_events_before"], row[f"{lab}_impact_events_after"]
-            g[(lab, "impact_events")] = 100.0 * (1 - aa / bb) if bb > 0 else 0.0
-        kind = "impact_events"
-        row["metric"] = kind
     row["gain_pct"] = g[("validation", kind)]
     row["other_gain_pct"] = g[("validation", other)]
     row["calibration_gain_pct"] = g[("calibration", kind)]

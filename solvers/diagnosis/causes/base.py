@@ -38,8 +38,6 @@ class Fit:
     parameters: dict
     nuisance: str = ""             # what is refitted on the validation data
     channel: str | None = None     # the one channel location the extension acts on (None: every channel)
-    #: what the defect's size was fitted on (impact causes): "waveform" or "impact events"
-    sized_on: str = ""
 
 
 @dataclass(frozen=True)
@@ -110,11 +108,6 @@ class Cause:
         waveform, sharp in position and phase; they are judged on the impact envelope)."""
         kind = "time" if self.metric == "impact" else self.metric
         return lambda e: misfit(ctx, base.merged(e), kind)
-
-    def impact_events(self, ctx: Ctx, base: Extension, ext: Extension) -> list:
-        """The impact events the defect ``ext`` predicts on ``ctx`` over ``base`` (an impact
-        cause: :func:`solvers.diagnosis.context.event_terms`); none for the other causes."""
-        return []
 
     def evidence(self, obs) -> dict:  # pragma: no cover - every cause overrides it
         raise NotImplementedError

@@ -22,9 +22,8 @@ import numpy as np
 from scipy import optimize
 
 from solvers.diagnosis.causes.base import Cause, Fit, Resolution, energy_matched_amplitude, inside
-from solvers.diagnosis.context import (EVENT_REACH_M, WAVEFORM_RESOLVED_SHARE, Ctx, deterministic_share,
-                                       event_terms, event_vector, impulses, misfit, misfit_vectors)
-from solvers.diagnosis.model import Extension, joint_positions
+from solvers.diagnosis.context import Ctx, misfit, misfit_vectors
+from solvers.diagnosis.model import Extension
 
 #: Share of the axles that must have a residual impulse at one track position for a
 #: ``rail_joint`` claim: the catalogue's signature is an impact "at a fixed position, the same
@@ -90,96 +89,6 @@ def axle_positions(ti, axles, v: float, t_first: float, sensor_x: float) -> np.n
     if ti.size == 0:
         return np.zeros((0, d.size))
     return sensor_x + v * (ti[:, None] - t_first) - d[None, :]
-
-
-def axle_scale(ti, axles, v: float, t_first: float, sensor_x: float) -> tuple[float, np.ndarray]:
-    """(s, axle positions of the impulses with the offsets s·d_k): the user's axle offsets are
-    approximate (AXLE_SCALE_REL), so the scale s in 1 ± AXLE_SCALE_REL at which the most axles
-    meet at one position within SERIES_REACH_M of the sensor (ties: the nearest to 1)."""
-    Xk = axle_positions(ti, axles, v, t_first, sensor_x)
-    if np.size(ti) == 0:
-        return 1.0, Xk
-    g = sensor_x + np.arange(-SERIES_REACH_M, SERIES_REACH_M + 1e-9, 0.05)
-    best_s = None
-    for sc in sorted(np.arange(-AXLE_SCALE_REL, AXLE_SCALE_REL + 1e-9, 0.002), key=abs):
-        Xs = axle_positions(ti, np.asarray(axles) * (1 + sc), v, t_first, sensor_x)
-        c = int((np.abs(Xs[None, :, :] - g[:, None, None]) < JOINT_TOL_M).any(axis=1).sum(axis=1).max())
-        if best_s is None or c > best_s[0]:
-            best_s = (c, 1 + float(sc), Xs)
-    return best_s[1], best_s[2]
-
-
-#: Half-width of a joint's impact event as a distance along the rail [m]: where the data may
-#: hold the impact the model puts at the fitted dip. The surrogate's impact timing is not
-#: world 2's: at the true dip the surrogate's impact comes 0.48 m (24 ms at 20 m/s) before
-#: world 2's (docs/diagnosis.md, "Jointed track"), and on t-rail_joint-1 the event misfit of
-#: the calibration passage (20.2 m/s) is best with the dip at +0.40 m, that of the validation
-#: passage (24.6 m/s) at +0.15 m (true −0.31 m): the position a passage gives the impact is
-#: known to a few tenths of a metre only, and the other passage's impacts must be found
-#: within that (2·JOINT_TOL_M, 0.24 m, left them 0.25 m outside).
-EVENT_POSITION_TOL_M = 0.5
-
-
-def joint_events(ctx: Ctx, ext: Extension, scale: float = 1.0) -> list:
-    """Impact events of the joints of ``ext`` on ``ctx`` (:func:`context.event_terms`): every
-    axle over every dip within EVENT_REACH_M of the sensor, on every record, inside the data
-    set's window (0.15 s from the record's ends). The model's impact is sought within
-    (h + 0.3 m)/v of the axle's geometric passage over the dip's centre (the dip's kinks lie
-    at ±h); the data's interval is moved by (s − 1)·d_k/v (the fleet's axle offsets, s the
-    impulses' axle scale, :func:`axle_scale`) and is ±EVENT_POSITION_TOL_M/v wide, at least
-    ±5 ms. The noise of an event is the model's expected largest roughness power over the
-    same interval, so a wider interval costs sensitivity, never a false impact."""
-    r0 = ctx.recs[0]
-    p, pa = r0.fw.p, r0.fw.pa
-    v = ext.speed if ext.speed is not None else ctx.speed
-    tf = ext.t_first if ext.t_first is not None else ctx.t_first
-    xs, fs = pa.sensor_x, pa.fs
-    lo = max(ctx.i0 / fs, 0.15)
-    hi = min(ctx.i1 / fs, pa.n / fs - 0.15)
-    half = max(EVENT_POSITION_TOL_M / v, 0.005)
-    out = []
-    for jt in ext.joints:
-        h = float(jt[2])
-        for Xj in joint_positions(jt, np.array([xs - EVENT_REACH_M, xs + EVENT_REACH_M])):
-            if abs(Xj - xs) > EVENT_REACH_M:
-                continue
-            for dk in np.asarray(p.axles, float):
-                t = tf + (dk + Xj - xs) / v - pa.t0
-                if not lo < t < hi:
-                    continue
-                for ir in range(len(ctx.recs)):
-                    out.append((ir, t, (h + 0.3) / v, (scale - 1.0) * dk / v, half))
-    return out
-
-
-#: Depths searched by the event fit [m] (the waveform fit's bounds).
-EVENT_DEPTH_M = (1e-5, 5e-3)
-
-
-def size_joint_on_events(ctx: Ctx, base: Extension, X: float, h: float, L: float | None, scale: float = 1.0):
-    """(depth [m], RMS event misfit [dB], number of events) of the dip at X (half-length h,
-    series L) from the impact events (:func:`joint_events`, :func:`context.event_terms`), or
-    None without an event. The defect's response is linear in the depth, so the model's
-    statistic at depth d' is that of a dip d with its response times d'/d; the depth
-    minimising the events' dB residuals is found on a grid of 2 % steps in log depth."""
-    d0 = 1e-3
-    e0 = _ext(X, d0, h, L)
-    evs = joint_events(ctx, e0, scale)
-    if not evs:
-        return None
-    ds = np.exp(np.arange(math.log(EVENT_DEPTH_M[0]), math.log(EVENT_DEPTH_M[1]) + 1e-9, 0.02))
-    d = d0
-    # the noise of an event is the roughness response with the roughness fitted with the dip in
-    # the model (context.event_terms), so it depends on the depth: three passes (the third moved
-    # the depth by < 2 % on the synthetic records of tests/diagnosis/test_impact_events.py)
-    for _ in range(3):
-        pm, q, pred = event_terms(ctx, base, base.merged(_ext(X, d, h, L)), evs)
-        if pm.size == 0 or not np.any(q > 0):
-            return None
-        J = [float(np.sum(event_vector(pm, pred(dd / d)) ** 2)) for dd in ds]
-        i = int(np.argmin(J))
-        d = float(ds[i])
-    return d, math.sqrt(J[i]), int(pm.size)
 
 
 def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = None) -> dict:
@@ -323,14 +232,22 @@ class RailJoint(Cause):
     impact = True
     bias_dominated = ()
     uses = ("impulse timing (every axle at one track position; on jointed track every axle at "
-            "every joint of a series, 12-30 m apart, and the impulses' period L/v), the waveform "
-            "(position, half-length, spacing; the depth where the model predicts the impact band's waveform), "
-            "the impact events (the depth and the validated gain where it does not: the largest 4 ms power "
-            "above 150 Hz at each axle's passage over the dip against the model's expectation of it, roughness included)")
+            "every joint of a series, 12-30 m apart, and the impulses' period L/v), the waveform")
 
     def evidence(self, obs) -> dict:
         ti, pa, p, v, cal = obs.ti, obs.pa, obs.p, obs.v, obs.cal
-        scale, Xk = axle_scale(ti, p.axles, v, cal.t_first, pa.sensor_x)
+        Xk, scale = axle_positions(ti, p.axles, v, cal.t_first, pa.sensor_x), 1.0
+        if ti.size:
+            # the user's axle offsets are approximate (AXLE_SCALE_REL): the scale at which the
+            # most axles meet at one position within the reach
+            g = pa.sensor_x + np.arange(-SERIES_REACH_M, SERIES_REACH_M + 1e-9, 0.05)
+            best_s = None
+            for sc in sorted(np.arange(-AXLE_SCALE_REL, AXLE_SCALE_REL + 1e-9, 0.002), key=abs):
+                Xs = axle_positions(ti, np.asarray(p.axles) * (1 + sc), v, cal.t_first, pa.sensor_x)
+                c = int((np.abs(Xs[None, :, :] - g[:, None, None]) < JOINT_TOL_M).any(axis=1).sum(axis=1).max())
+                if best_s is None or c > best_s[0]:
+                    best_s = (c, 1 + float(sc), Xs)
+            _, scale, Xk = best_s
         best = (0, None)
         cands = []
         if ti.size:
@@ -422,37 +339,11 @@ class RailJoint(Cause):
             j_single = J(_ext(X, d, h, None))
             L = scan_L[0][1] if scan_L[0][0] < j_single else None
         X = _nearest(X, L, xs)
-        # the depth: on the waveform where the model predicts the impact band's waveform (a
-        # survey giving the rail there: world 1), else on the impact events, which do not need
-        # the roughness's phase (a least-squares or energy-matched depth on a waveform the
-        # unknown roughness dominates came out ~4x shallow on world 2)
-        sized_on = "waveform"
-        sh = deterministic_share(ctx, base)
-        sz = None
-        if sh < WAVEFORM_RESOLVED_SHARE:
-            sz = size_joint_on_events(ctx, base, X, h, L, float(e_ev.get("axle_scale") or 1.0))
-        if sz is not None:
-            d, sized_on = sz[0], "impact events"
-        else:
-            d = energy_matched_amplitude(ctx, base, lambda a: _ext(X, a, h, L), d)
+        d = energy_matched_amplitude(ctx, base, lambda a: _ext(X, a, h, L), d)
         P = {"position_m": X, "depth_m": d, "half_length_m": h}
         if L:
             P["spacing_m"] = L
-        how = (f"depth fitted on {sz[2]} impact events (the model's deterministic share of the "
-               f"impact band {sh:.2f} < {WAVEFORM_RESOLVED_SHARE}: the roughness's phase unknown there)" if sz is not None
-               else f"depth fitted on the waveform (deterministic share of the impact band {sh:.2f}"
-               + ("" if sh >= WAVEFORM_RESOLVED_SHARE else f"; no impact event of the dip within {EVENT_REACH_M} m of the sensor") + ")")
-        return Fit(cause, _ext(X, d, h, L), P, nuisance="", sized_on=sized_on + "; " + how)
-
-    def impact_events(self, ctx: Ctx, base: Extension, ext: Extension) -> list:
-        """Events of the joints of ``ext`` on ``ctx``, the data's intervals moved by the axle
-        scale of ``ctx``'s own impulses against ``base`` (:func:`axle_scale`)."""
-        r0 = ctx.recs[0]
-        ti, _, _, _ = impulses(ctx, base)
-        ti = ti + r0.fw.pa.t0
-        v = ext.speed if ext.speed is not None else ctx.speed
-        scale, _ = axle_scale(ti, r0.fw.p.axles, v, ctx.t_first, r0.fw.pa.sensor_x)
-        return joint_events(ctx, ext, scale)
+        return Fit(cause, _ext(X, d, h, L), P)
 
     def significant(self, fit: Fit, opt, ev: dict | None = None, bands=None, ctx: Ctx | None = None) -> tuple[bool, str]:
         if ev is None:
@@ -495,16 +386,6 @@ class RailJoint(Cause):
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         e = fit.ext
         X, d, h = e.joints[0][:3]
-        if fit.sized_on.startswith("impact events"):
-            # the depth was fitted on the impact events, not on the waveform this covariance
-            # differentiates: its spread is not given; position and half-length (and spacing)
-            # are the waveform's
-            L = fit.parameters.get("spacing_m")
-            if not L:
-                return (np.array([X, h]), lambda z: _ext(z[0], d, z[1], None), [2e-3, 2e-3], "time",
-                        lambda z: {"position_m": z[0], "half_length_m": z[1]})
-            return (np.array([X, h, L]), lambda z: _ext(z[0], d, z[1], z[2]), [2e-3, 2e-3, 2e-3], "time",
-                    lambda z: {"position_m": z[0], "half_length_m": z[1], "spacing_m": z[2]})
         if "spacing_m" not in fit.parameters:
             return (np.array([X, math.log(d), h]),
                     lambda z: _ext(z[0], math.exp(z[1]), z[2], None),

@@ -24,81 +24,15 @@ from solvers.diagnosis.causes.base import Cause, Fit, Resolution
 #: above 150 Hz has ~7 degrees of freedom (context.impulses), a 1-σ of 4.34·√(2/7) = 2.3 dB in
 #: power, i.e. 10^(2.3/20) = 1.30 in amplitude and so in length.
 FLAT_LENGTH_RATIO = 1.30
-from solvers.diagnosis.context import (EVENT_REACH_M, WAVEFORM_RESOLVED_SHARE, Ctx, deterministic_share,
-                                       event_terms, event_vector, impulses, misfit, misfit_vectors)
+from solvers.diagnosis.context import Ctx, impulses, misfit, misfit_vectors
 from solvers.diagnosis.model import Extension
-
-#: Flat lengths searched by the event fit [m] (the waveform fit's bounds).
-EVENT_LENGTH_M = (0.005, 0.15)
-#: Matching tolerance of a flat's impact in time, as a distance along the rail [m] (the joint's
-#: JOINT_TOL_M: the 4 ms envelope's peak at 20–40 m/s, 4–8 cm, with a margin).
-FLAT_TOL_M = 0.12
-
-
-def flat_events(ctx: Ctx, ext: Extension) -> list:
-    """Impact events of the flats of ``ext`` on ``ctx`` (:func:`context.event_terms`): each
-    revolution whose impact lies within EVENT_REACH_M of the sensor, on every record, inside
-    the data set's window (0.15 s from the record's ends). The model's impact is sought within
-    (ℓ + 0.1 m)/v of the geometric contact; the data's interval is ±FLAT_TOL_M/v, at least
-    ±5 ms (the phase is fitted per passage, so the impacts are already in place)."""
-    r0 = ctx.recs[0]
-    p, pa = r0.fw.p, r0.fw.pa
-    v = ext.speed if ext.speed is not None else ctx.speed
-    tf = ext.t_first if ext.t_first is not None else ctx.t_first
-    C = 2 * math.pi * p.R
-    fs = pa.fs
-    lo = max(ctx.i0 / fs, 0.15)
-    hi = min(ctx.i1 / fs, pa.n / fs - 0.15)
-    half = max(FLAT_TOL_M / v, 0.005)
-    out = []
-    for axle, L, ph in ext.flats:
-        for m in range(-40, 40):
-            X = ph - 20.0 + m * C + L / 2
-            if abs(X - pa.sensor_x) > EVENT_REACH_M:
-                continue
-            t = tf + p.axles[int(axle)] / v + (X - pa.sensor_x) / v - pa.t0
-            if not lo < t < hi:
-                continue
-            for ir in range(len(ctx.recs)):
-                out.append((ir, t, (L + 0.1) / v, 0.0, half))
-    return out
-
-
-def size_flat_on_events(ctx: Ctx, base: Extension, axle: int, ph: float):
-    """(length [m], RMS event misfit [dB], number of events) of a flat on ``axle`` at phase
-    ``ph`` from its impact events (:func:`flat_events`), or None without an event: a scan of
-    25 lengths log-spaced over EVENT_LENGTH_M, refined by a bounded scalar search between the
-    best one's neighbours (the flat's response is not linear in its length: depth ℓ²/16R)."""
-    def J(L):
-        e = Extension(flats=((axle, L, ph),))
-        evs = flat_events(ctx, e)
-        if not evs:
-            return None
-        pm, _, pred = event_terms(ctx, base, base.merged(e), evs)
-        if pm.size == 0:
-            return None
-        return float(np.sum(event_vector(pm, pred()) ** 2)), int(pm.size)
-    Ls = np.geomspace(EVENT_LENGTH_M[0], EVENT_LENGTH_M[1], 25)
-    vals = [J(float(L)) for L in Ls]
-    if any(v is None for v in vals):
-        return None
-    Jv = np.array([v[0] for v in vals])
-    i = int(np.argmin(Jv))
-    a, b = Ls[max(i - 1, 0)], Ls[min(i + 1, Ls.size - 1)]
-    r = optimize.minimize_scalar(lambda lx: J(math.exp(lx))[0], bounds=(math.log(a), math.log(b)),
-                                 method="bounded", options={"xatol": 5e-3})
-    L, val = (math.exp(float(r.x)), float(r.fun)) if r.fun < Jv[i] else (float(Ls[i]), float(Jv[i]))
-    return L, math.sqrt(val), vals[i][1]
 
 
 class WheelFlat(Cause):
     name = "wheel_flat"
     impact = True
     bias_dominated = ("length_m", "depth_m", "phase_m")
-    uses = ("impulse timing (one wheel's impacts a circumference apart), the impact envelope (which axle), "
-            "the waveform (phase; the length where the model predicts the impact band's waveform), the impact "
-            "events (the length and the validated gain where it does not: the largest 4 ms power above 150 Hz "
-            "at each revolution's impact against the model's expectation of it, roughness included)")
+    uses = "impulse timing (one wheel's impacts a circumference apart), impact envelope, the waveform"
 
     def evidence(self, obs) -> dict:
         ti, travel, p = obs.ti, obs.travel, obs.p
@@ -123,9 +57,6 @@ class WheelFlat(Cause):
         cands = _flat_phase_candidates(val, base, axle, L) or list(np.linspace(0, C, 12, endpoint=False))
         best = _best_flat_phase(val, base, axle, L, cands)
         return Extension(flats=((axle, L, best[0]),))
-
-    def impact_events(self, ctx: Ctx, base: Extension, ext: Extension) -> list:
-        return flat_events(ctx, ext)
 
     def retune(self, ctx: Ctx, ext: Extension) -> Extension:
         """Re-fit the phase of flats already in the model after another cause changed it."""
@@ -223,21 +154,7 @@ def _fit_flat(ctx: Ctx, base: Extension, ev: dict) -> Fit:
     fun = lambda z: misfit_vectors(ctx, base.merged(Extension(flats=((axle, z[0], z[1]),))), "time")  # noqa: E731
     r = optimize.least_squares(fun, [length, ph], bounds=([0.005, ph - 0.02], [0.15, ph + 0.02]), max_nfev=40, diff_step=[1e-2, 1e-4])
     L, ph = float(r.x[0]), float(r.x[1] % C)
-    # the length: on the waveform where the model predicts the impact band's waveform (a survey
-    # giving the rail there), else on the impact events (the waveform least squares shrinks a
-    # defect whose surroundings it cannot predict: world 2, −49 % on a held-out flat)
-    sh = deterministic_share(ctx, base)
-    sized_on = f"waveform; length fitted on the waveform (deterministic share of the impact band {sh:.2f})"
-    if sh < WAVEFORM_RESOLVED_SHARE:
-        sz = size_flat_on_events(ctx, base, axle, ph)
-        if sz is None:
-            sized_on = sized_on[:-1] + f"; no impact event of the flat within {EVENT_REACH_M} m of the sensor)"
-        else:
-            L = sz[0]
-            sized_on = (f"impact events; length fitted on {sz[2]} impact events (the model's deterministic "
-                        f"share of the impact band {sh:.2f} < {WAVEFORM_RESOLVED_SHARE}: the roughness's phase unknown there)")
-    return Fit("wheel_flat", Extension(flats=((axle, L, ph),)), {"axle": axle, "length_m": L, "depth_m": L ** 2 / (16 * p.R), "phase_m": ph},
-               nuisance="flat angular position (phase) refitted on the validation data", sized_on=sized_on)
+    return Fit("wheel_flat", Extension(flats=((axle, L, ph),)), {"axle": axle, "length_m": L, "depth_m": L ** 2 / (16 * p.R), "phase_m": ph}, nuisance="flat angular position (phase) refitted on the validation data")
 
 
 def _flat_impulse_match(fit: Fit, ctx: Ctx, ev: dict) -> tuple[int, int]:
