@@ -273,13 +273,13 @@ def test_headline_says_what_a_claim_rests_on(page, service, basis, expect):
     The module is rendered with a hand-made finding (a real evidence claim takes a world-2 run)."""
     row = dict(cause="hanging_sleeper", parameters={"gap_m": 7.24e-4, "sleeper": 0}, claimed=True, claim_basis=basis,
                evidence_claim={"passed": True, "test": "validated sleeper/rail transfer gain 55.0 % >= 10 %"},
-               agreement_reason="0.72 and 0.70 mm agree", metric="impact_events",
-               validation_impact_events_before=4.1, validation_impact_events_after=4.07, gain_pct=0.7, min_gain_pct=10)
+               agreement_reason="0.72 and 0.70 mm agree", metric="spectrum",
+               validation_spectrum_before=4.1, validation_spectrum_after=4.07, gain_pct=0.7, min_gain_pct=10)
     manifest = {"diagnosis": {"verdict": "explained", "top_cause": "hanging_sleeper", "accepted": [row]}, "metrics": [], "warnings": []}
     page.goto(service.url + "/")
     page.evaluate("""async (m) => { const d = await import('./js/views/diagnosis.js');
         document.body.replaceChildren(d.diagnosisHeadline(m)); }""", manifest)
-    assert "impact-event misfit" in page.inner_text("#diag-gain")
+    assert "band-level misfit" in page.inner_text("#diag-gain") and "4.1 → 4.07" in page.inner_text("#diag-gain")
     if expect is None:
         assert page.locator("#diag-basis").count() == 0
     else:

@@ -167,7 +167,6 @@ export function diagnosisHeadline(manifest, { jobId = "" } = {}) {
     const vb = first[`validation_${m}_before`], va = last[`validation_${m}_after`];
     const total = Number.isFinite(vb) && Number.isFinite(va) && vb > 0 ? 100 * (1 - va / vb) : first.gain_pct;
     const misfit = { time: "time-record misfit (RMSD, paper 000 eq 24)", impact: "impact-envelope misfit (dB, 10 ms above 150 Hz)",
-      impact_events: "impact-event misfit (dB, largest 4 ms power above 150 Hz at each predicted impact)",
       envelope: "power-envelope misfit (dB, 50 ms)" }[m] || "band-level misfit after the roughness fit (dB)";
     // a claim below the gain threshold rests on something else: say what
     const basis = first.claim_basis === "evidence" ? `Claimed on its own evidence, not on this gain: ${(first.evidence_claim || {}).test || "the cause's evidence test on the validation data"}.`
