@@ -14,9 +14,8 @@ factors, causes/base.py ``FactorCause``): their gain is measured against the mod
 fitted too (:func:`unsprung_base`), so the mass alone earns them nothing, and they refit it
 jointly with their factor. Every other cause is fitted and scored on the nominal car: an impact
 or a chain low-pass is told apart by its timing or by bands far above P2, and a mass fitted on a
-nominal vehicle is noise that would move their parameters (world 1: a rail-joint depth from
-−1.3 % to +5.0 % of the truth when the mass was fitted before every cause, i10d, reverted in
-9dd2b0c).
+nominal vehicle is noise that would move their parameters (tests/diagnosis/test_unsprung.py
+checks that a world-1 rail-joint fit is the same with the mass forced to its bound).
 """
 from __future__ import annotations
 
