@@ -1,4 +1,4 @@
-"""The cases of world 2: a TUNING set (``t-``) and three HELD-OUT sets (``h-``, ``v-``, ``w-``).
+"""The cases of world 2: a TUNING set (``t-``) and four HELD-OUT sets (``h-``, ``v-``, ``w-``, ``x-``).
 
 Every case is one hidden cause (a catalogue cause of ``solvers.diagnosis.inputs.CAUSES``),
 ``none`` (a control), an outside-catalogue effect (truth: ``unexplained``) or two catalogue
@@ -9,7 +9,11 @@ fresh held-out sample: per catalogue cause one case per speed band, with and wit
 turn; three controls, one case of each outside effect, three combined pairs. The ``v-`` set was run
 on 2026-12-18, so the ``w-`` set (added 2026-12-18 in the eighth session, the same design as
 ``v-`` with the survey states swapped and the other three combined pairs) is the next fresh
-sample: it is run only by the lead, on the code to be reported. Everything else about a case
+sample. The ``w-`` set was run on 2026-12-18 and a decision (a revert) was taken on it, so the
+``x-`` set (added 2026-12-18 at the start of the ninth session, before any of its cases was
+generated: the ``v-`` survey pattern, other controls' and outside effects' bands, the ``v-`` pairs
+with new draws) is the next fresh sample: it is run only by the lead, on the code to be
+reported. Everything else about a case
 (parameters, sample rate, units, sign conventions, wheel detector, car types, site) is drawn
 from a generator seeded by the case id, so a case is reproducible from its id alone.
 
@@ -99,6 +103,16 @@ def _cases() -> list[Case]:
         out.append(Case(f"w-{c}-0", (c,), list(BANDS)[(j + 1) % 3], j % 2 == 0))
     for i, pair in enumerate([COMBINED[1], COMBINED[2], COMBINED[4]]):
         out.append(Case(f"w-combined-{i}", pair, list(BANDS)[i % 3], i % 2 == 0))
+    # the fourth held-out set: new ids, so new draws
+    for k, c in enumerate(CATALOGUE):
+        for i, band in enumerate(BANDS):
+            out.append(Case(f"x-{c}-{i}", (c,), band, (i + k) % 2 == 0))
+    for i, (band, sv) in enumerate([("low", True), ("mid", False), ("high", False)]):
+        out.append(Case(f"x-none-{i}", (), band, sv))
+    for j, c in enumerate(OUTSIDE):
+        out.append(Case(f"x-{c}-0", (c,), list(BANDS)[(j + 2) % 3], j % 2 == 1))
+    for i, pair in enumerate([COMBINED[0], COMBINED[3], COMBINED[5]]):
+        out.append(Case(f"x-combined-{i}", pair, list(BANDS)[(i + 2) % 3], i % 2 == 0))
     return out
 
 
@@ -108,7 +122,7 @@ BY_ID = {c.id: c for c in CASES}
 
 def select(only: str | None = None, set_: str | None = None) -> list[Case]:
     """Cases whose id starts with ``only`` (an id or a prefix such as 'h-' or 't-wheel'; several
-    separated by commas), in set t, h, v or w."""
+    separated by commas), in set t, h, v, w or x."""
     cs = CASES
     if set_:
         cs = [c for c in cs if c.id.startswith(set_.rstrip("-") + "-")]
