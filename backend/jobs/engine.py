@@ -49,10 +49,10 @@ import socket
 import threading
 import time
 import uuid
-from typing import Optional
+from typing import Callable, Optional
 
 from ..core.settings import Settings
-from .models import utcnow
+from .models import Job, utcnow
 from .store import Store
 from .task import execute_job
 
@@ -270,6 +270,35 @@ class Engine:
         finally:
             self._turn_lock.release()
 
+    def admit(self, admit: Callable[[bool], Job]) -> Job:
+        """Admit a job and dispatch from the calling thread (a submit's): ``admit(dispatch)``
+        is :meth:`Store.admit` with its ``dispatch`` flag. When this thread may dispatch (as in
+        :meth:`dispatch_now`) and the engine has room and a worker to place the job on, the
+        job is inserted already dispatched if no older job waits (one write transaction instead
+        of the admission's and the dispatch's) and submitted to Dask here; otherwise the
+        admission is followed by :meth:`_dispatch`, or by a wake of a busy engine, as before.
+        Errors of the admission (:class:`QueueFull`) reach the caller; a failed dispatch is
+        left to the engine's turn."""
+        if self._stop.is_set() or not self.active.is_set() or self.client is None \
+                or not self._turn_lock.acquire(blocking=False):
+            j = admit(False)
+            self._wake.set()
+            return j
+        try:
+            room = self._room()
+            j = admit(room is not None)
+            try:
+                if j.engine_key is not None:
+                    self._submit(j.id, j.engine_key, *room)
+                else:
+                    self._dispatch()
+            except Exception:  # the engine's turn will retry (and report the error)
+                log.debug("dispatch from the submit", exc_info=True)
+                self._wake.set()
+            return j
+        finally:
+            self._turn_lock.release()
+
     def wake(self, cancel: bool = False) -> None:
         """Run the loop now (a submit, a task's end); ``cancel``: a cancel was requested."""
         if cancel:
@@ -439,25 +468,37 @@ class Engine:
         limit = max(2.0, self.settings.heartbeat_timeout / 2)
         return seen is not None and time.monotonic() - seen[1] > limit
 
-    def _dispatch(self) -> None:
+    def _room(self) -> Optional[tuple[int, dict, dict]]:
+        """(free slots, placement, task config) for a dispatch now, or None: no free slot, or
+        every worker suspect (wait for restarts rather than feed a frozen one)."""
         free = self.capacity() - len(self.futures)
         if free <= 0:
-            return
+            return None
         place = {}
         avoid = set(self.suspects) | set(self.restarting) | {w for w in self.worker_addresses if self.frozen(w)}
         if avoid:
             healthy = sorted(self.worker_addresses - avoid)
             if not healthy:
-                return  # every worker is suspect: wait for restarts rather than feed a frozen one
+                return None
             place = {"workers": healthy, "allow_other_workers": False}
         cfg = self.settings.worker_config()
         if self.notifier.address is not None:
             cfg["notify"] = list(self.notifier.address)
+        return free, place, cfg
+
+    def _submit(self, job_id: str, key: str, free: int, place: dict, cfg: dict) -> None:
+        fut = self.client.submit(execute_job, job_id, key, cfg, self.settings.max_attempts,
+                                 key=key, pure=False, retries=0, **place)
+        fut.add_done_callback(lambda _f, jid=job_id: self._done(jid))
+        self.futures[job_id] = fut
+
+    def _dispatch(self) -> None:
+        room = self._room()
+        if room is None:
+            return
+        free, place, cfg = room
         for job_id, key in self.store.dispatch_next(free):
-            fut = self.client.submit(execute_job, job_id, key, cfg, self.settings.max_attempts,
-                                     key=key, pure=False, retries=0, **place)
-            fut.add_done_callback(lambda _f, jid=job_id: self._done(jid))
-            self.futures[job_id] = fut
+            self._submit(job_id, key, *room)
 
     def _done(self, job_id: str) -> None:
         """A task ended (Dask's callback thread). The task wrote its outcome before returning,

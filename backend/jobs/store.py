@@ -168,12 +168,19 @@ class Store:
             return j
 
     def admit(self, user_id: int, kind: str, scenario_json: str, scenario_hash: str, name: str = "", *,
-              queue_limit: int, user_limit: int) -> Job:
+              queue_limit: int, user_limit: int, dispatch: bool = False) -> Job:
         """Queue a job unless the queue (all users) or this user's share of it is full.
 
         Count and insert happen in one transaction that holds the admission lock (PostgreSQL:
         a transaction-scoped advisory lock; SQLite: ``BEGIN IMMEDIATE``, the database's write
         lock), so concurrent submissions can never overshoot a limit.
+
+        ``dispatch``: the caller (the engine, :meth:`Engine.admit`) has room for the job now.
+        When no other job waits for a dispatch (counted under the same lock), the job is
+        inserted already dispatched, as :meth:`dispatch_next` would leave it (dispatch 1,
+        engine key ``job-<id>-1``): one write transaction instead of two on every job's path.
+        The returned job then has its ``engine_key``; otherwise it is None, and older queued
+        jobs go first through :meth:`dispatch_next` as before.
 
         Raises
         ------
@@ -187,9 +194,13 @@ class Store:
             elif self.engine.dialect.name == "postgresql":
                 s.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": _ADMISSION_LOCK})
             # both counts in one statement (the write lock is held meanwhile)
-            n_all, n_user = s.execute(select(func.count(), func.coalesce(func.sum(case((Job.user_id == user_id, 1),
-                                                                                     else_=0)), 0))
-                                      .select_from(Job).where(Job.state == "queued")).one()
+            # the counts in one statement (the write lock is held meanwhile): all queued jobs,
+            # this user's, and those still waiting for a dispatch (no engine key)
+            waiting = case(((Job.engine_key.is_(None)) & (Job.cancel_requested.is_(False)), 1), else_=0)
+            n_all, n_user, n_ready = s.execute(
+                select(func.count(), func.coalesce(func.sum(case((Job.user_id == user_id, 1), else_=0)), 0),
+                       func.coalesce(func.sum(waiting), 0))
+                .select_from(Job).where(Job.state == "queued")).one()
             n_all, n_user = int(n_all), int(n_user)
             if n_all >= queue_limit:
                 s.rollback()
@@ -198,6 +209,8 @@ class Store:
                 s.rollback()
                 raise QueueFull("user", user_limit)
             j = _new_job(user_id, kind, scenario_json, scenario_hash, name)
+            if dispatch and int(n_ready) == 0:  # the oldest dispatchable job: dispatched as it is queued
+                j.dispatches, j.engine_key, j.message = 1, f"job-{j.id}-1", "dispatched to the engine"
             s.add(j)
             s.commit()
         return j

@@ -246,6 +246,31 @@ def test_a_submission_dispatches_its_job_itself(c, A, app_env, monkeypatch):
         eng.wake()  # back to the usual period
 
 
+
+def test_a_submission_is_admitted_and_dispatched_in_one_write(c, A, app_env, monkeypatch):
+    """With room in the engine and no other job waiting, the submission inserts its job already
+    dispatched (Store.admit(dispatch=True), Engine.admit): the separate dispatch statement is
+    not on the job's path any more (issue 16). The engine loop's turns are made empty, so only
+    the submit's thread can dispatch; the job runs with one dispatch and one attempt."""
+    eng = app_env["app"].state.engine
+    store = app_env["app"].state.store
+    calls = []
+    real = store.dispatch_next
+    monkeypatch.setattr(eng, "_turn", lambda: None)
+    monkeypatch.setattr(eng.settings, "poll_interval", 30.0)
+    monkeypatch.setattr(store, "dispatch_next", lambda n: calls.append(n) or real(n))
+    time.sleep(0.5)  # a turn under way ends; the loop then waits for a wake
+    calls.clear()  # (that turn's look at the queue)
+    try:
+        j = submit(c, A, steps=1, dt=0.01)
+        r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 20}, headers=A).json()
+        assert r["state"] == "succeeded" and r["attempts"] == 1, r
+        assert store.get(j["id"]).dispatches == 1
+        assert calls == []  # dispatched by the admission itself
+    finally:
+        monkeypatch.undo()
+        eng.wake()  # back to the usual period
+
 def test_sse_progress_stream(c, A):
     j = submit(c, A, steps=20, dt=0.1)
     events = []

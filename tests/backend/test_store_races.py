@@ -61,3 +61,38 @@ def test_a_cancel_between_a_requeues_read_and_write_is_not_overwritten(tmp_path,
     monkeypatch.undo()
     engine_cancel.join(10)
     assert store.get(job.id).state == "cancelled"  # not resurrected as queued
+
+
+def test_an_admission_with_room_dispatches_only_the_oldest_waiting_job(tmp_path):
+    """``Store.admit(dispatch=True)`` (the submit's one write transaction, issue 16) inserts the
+    job already dispatched only when no other job waits for a dispatch: the row is then what
+    ``dispatch_next`` would have left. With an older job waiting, the new one is queued as
+    before and the order of the dispatch stays oldest first."""
+    store = Store(f"sqlite:///{tmp_path / 'admit.db'}")
+    user, _ = store.add_user("alice")
+    a = store.admit(user.id, "receptance", "{}", "ha", queue_limit=10, user_limit=10, dispatch=True)
+    assert a.engine_key == f"job-{a.id}-1"
+    row = store.get(a.id)
+    assert (row.state, row.engine_key, row.dispatches, row.message) == \
+        ("queued", f"job-{a.id}-1", 1, "dispatched to the engine")
+    assert store.dispatch_next(5) == []  # nothing left to dispatch
+    # the engine had no room: queued, not dispatched
+    b = store.admit(user.id, "receptance", "{}", "hb", queue_limit=10, user_limit=10)
+    assert b.engine_key is None and store.get(b.id).dispatches == 0
+    # room now, but b waits longer: c is queued behind it, and both go oldest first
+    c = store.admit(user.id, "receptance", "{}", "hc", queue_limit=10, user_limit=10, dispatch=True)
+    assert c.engine_key is None and store.get(c.id).dispatches == 0
+    assert store.dispatch_next(5) == [(b.id, f"job-{b.id}-1"), (c.id, f"job-{c.id}-1")]
+    # a queued job whose cancel was requested does not wait for a dispatch
+    d = store.admit(user.id, "receptance", "{}", "hd", queue_limit=10, user_limit=10)
+    store.request_cancel(d.id)
+    e = store.admit(user.id, "receptance", "{}", "he", queue_limit=10, user_limit=10, dispatch=True)
+    assert store.get(d.id).state == "cancelled"
+    assert e.engine_key == f"job-{e.id}-1"
+    # the limits count dispatched-but-not-started jobs as queued, as before
+    try:
+        store.admit(user.id, "receptance", "{}", "hf", queue_limit=10, user_limit=4, dispatch=True)
+    except Exception as exc:
+        assert type(exc).__name__ == "QueueFull" and exc.scope == "user"
+    else:
+        raise AssertionError("the user's share (4 queued: a, b, c, e) was not enforced")

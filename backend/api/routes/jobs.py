@@ -89,9 +89,11 @@ async def submit(request: Request, response: Response,
     engine = request.app.state.engine
 
     def admit_and_dispatch() -> Job:
-        j = store.admit(user.id, out["kind"], out["scenario_json"], h, out["name"],
-                        queue_limit=settings.queue_limit, user_limit=settings.user_queue_limit)
-        engine.dispatch_now()  # in this thread: the engine thread need not wake for it
+        # in this thread (the engine thread need not wake for it), the job inserted already
+        # dispatched when it is the next to go and there is room (Engine.admit)
+        j = engine.admit(lambda dispatch: store.admit(
+            user.id, out["kind"], out["scenario_json"], h, out["name"], queue_limit=settings.queue_limit,
+            user_limit=settings.user_queue_limit, dispatch=dispatch))
         return j
     try:
         job = await asyncio.to_thread(admit_and_dispatch)
