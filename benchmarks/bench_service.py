@@ -22,7 +22,12 @@ service's own cost (HTTP, database, Dask, result files), not a solver's.
    load: ~12 process and thread hand-overs each wait for a core. After the fourth round (one
    heartbeat thread per worker, the result GET one thread round trip, with a float-text memo
    that was left out at merge) at load 15-18: 0.62-0.81 of main's median in four runs; without
-   the memo at load 2.8: main 44 ms median, 69 ms p95, the branch 43 and 64. The tables are in docs/architecture.md ("where the time goes").
+   the memo at load 2.8: main 44 ms median, 69 ms p95, the branch 43 and 64. After the fifth
+   round (admission and dispatch in one write transaction, the long poll's row brought by the
+   worker's datagram) at load 5-9: 0.90-1.08 of main's median in nine runs (median 0.93), main
+   35-48 ms median, 45-84 ms p95; the p95 of two copies of one code differs by 5-8 ms (A/A).
+   ``--other-first`` starts the other checkout's service first (run both orders). The tables
+   are in docs/architecture.md ("where the time goes").
 2. throughput: 20 concurrent clients submit 200 trivial jobs in all and wait for each; all
    must succeed; jobs per second and the peak RSS of the API process and of the whole
    service (API + scheduler + workers) [MiB].
@@ -173,12 +178,16 @@ def bench_latency(n: int) -> dict:
             "phases_median_ms": phases}
 
 
-def bench_latency_against(n: int, other: Path) -> dict:
+def bench_latency_against(n: int, other: Path, other_first: bool = False) -> dict:
     """Latency of this checkout and of ``other`` (another checkout, e.g. ``git worktree add
     /tmp/base main``), both services up at once and the jobs alternated between them, so that
     the machine's load (which moves the figures by a factor of three on a shared machine) hits
-    both alike."""
-    svcs = {"this": Service(workers=2), "other": Service(workers=2, root=other)}
+    both alike. ``other_first``: start the other checkout's service first (on 2026-12-18 the
+    branch's p95 was above main's in five runs of five when it was started first, at or below
+    in four of four when started second; two A/A runs did not show the order mattering: run
+    both orders)."""
+    order = [("other", other), ("this", ROOT)] if other_first else [("this", ROOT), ("other", other)]
+    svcs = {k: Service(workers=2, root=r) for k, r in order}
     lat: dict[str, list[float]] = {k: [] for k in svcs}
     ph: dict[str, list[dict]] = {k: [] for k in svcs}
     try:
@@ -290,10 +299,12 @@ def main(argv=None) -> int:
     ap.add_argument("--only", choices=["latency"], help="run only this part")
     ap.add_argument("--against", type=Path, metavar="CHECKOUT",
                     help="latency only: this checkout against another one, jobs alternated between the two")
+    ap.add_argument("--other-first", action="store_true",
+                    help="with --against: start the other checkout's service first (run both orders)")
     a = ap.parse_args(argv)
     n_lat, n_jobs, n_runs = (10, 40, 40) if a.quick else (50, 200, 200)
     if a.against:
-        r = bench_latency_against(n_lat, a.against.resolve())
+        r = bench_latency_against(n_lat, a.against.resolve(), a.other_first)
         for k, name in (("other", str(a.against)), ("this", str(ROOT))):
             print(f"latency (trivial job, embedded, {r['n']} alternated) {name}: median {r[k]['median_ms']:.0f} ms, "
                   f"p95 {r[k]['p95_ms']:.0f} ms; service CPU {r[k]['cpu_ms']:.0f} ms per job (all its processes, "
