@@ -2,8 +2,9 @@
 
 Runs in one background thread of the API process with a synchronous Dask client; the
 routes touch only the database, except that a submission dispatches from its own worker
-thread right after its admission (:meth:`Engine.dispatch_now`, under the same lock as a turn
-of the loop; when the loop is busy it is woken instead). Each loop:
+thread with its admission (:meth:`Engine.admit`, under the same lock as a turn of the loop:
+the job inserted already dispatched when it is the next to go and there is room; when the
+loop is busy it is woken instead). Each loop:
 
 1. dispatch: while fewer than ``concurrency`` jobs are in the engine, give the oldest
    queued job a deterministic key ``job-<id>-<n>`` and submit :func:`execute_job`;
