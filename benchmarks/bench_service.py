@@ -23,8 +23,8 @@ service's own cost (HTTP, database, Dask, result files), not a solver's.
    heartbeat thread per worker, the result GET one thread round trip, with a float-text memo
    that was left out at merge) at load 15-18: 0.62-0.81 of main's median in four runs; without
    the memo at load 2.8: main 44 ms median, 69 ms p95, the branch 43 and 64. After the fifth
-   round (admission and dispatch in one write transaction, the long poll's row brought by the
-   worker's datagram) at load 5-9: 0.90-1.08 of main's median in nine runs (median 0.93), main
+   round (admission and dispatch in one write transaction, and the long poll's row brought by the
+   worker's datagram, which was left out at merge) at load 5-9: 0.90-1.08 of main's median in nine runs (median 0.93), main
    35-48 ms median, 45-84 ms p95; the p95 of two copies of one code differs by 5-8 ms (A/A).
    ``--other-first`` starts the other checkout's service first (run both orders). The tables
    are in docs/architecture.md ("where the time goes").
