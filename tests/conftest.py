@@ -26,7 +26,9 @@ then the two browser groups, then every group holding a ``slow`` test, then the
 rest, each in collection order (``pytest_configure`` turns xdist's reorder off; the tests of a
 group keep their order).
 
-Without xdist (``-p no:xdist`` or a plain ``pytest``) the groups do nothing.
+Without xdist (``-p no:xdist`` or a plain ``pytest``) the groups only order the tests (each
+group in one stretch). The session services (``RELEASE_EARLY``) are stopped after the last test
+of a worker's run that uses them, not at the end of the session, where they idled on CPU.
 
 Tests on the real ``dask scheduler``/``dask worker`` processes (``dask_cluster``, also behind
 ``pg_server``) are marked ``slow``: starting the cluster and the PostgreSQL API takes 20-45 s of
@@ -81,7 +83,43 @@ def pytest_collection_modifyitems(config, items):
         first = getattr(getattr(item, "module", None), "XDIST_FIRST", False)
         r = -1 if first else 0 if g.startswith("e2e") else 1 if item.get_closest_marker("slow") else 2
         rank[g] = min(rank.get(g, 2), r)
-    items.sort(key=lambda item: rank[_group(item)])   # stable: a group's tests keep their order
+    first_at: dict[str, int] = {}
+    for i, item in enumerate(items):
+        first_at.setdefault(_group(item), i)
+    # by rank, then each group whole, where its first test was (stable: a group's tests keep their
+    # order). xdist's queue of groups is the same as with the rank alone (a group's place is its
+    # first test); a run without xdist then also runs a group's tests in one stretch, so a session
+    # fixture released after its group's last test (RELEASE_EARLY) is not started twice
+    items.sort(key=lambda item: (rank[_group(item)], first_at[_group(item)]))
+
+
+# ------------------------------------------------------- session services released early
+#: Session fixtures that hold processes idling on CPU (issue 17): the in-process app's
+#: LocalCluster and engine loops (``app_env``), the real scheduler and workers and the
+#: PostgreSQL API (``dask_cluster``, ``pg_server``), the browser tests' service and chromium.
+#: Their groups go first (above), so they lived on, idle, for the rest of a worker's run. Idle
+#: CPU measured with TRACKVIB_TEST_TIMELINE on a test that sleeps after them (load 5): app_env +
+#: dask_cluster + pg_server 12.6 CPU-s per 60 s (0.21 cores), the browser tests' service and
+#: chromium 2.8 CPU-s per 40 s (0.07 cores); in a full run (load 8, 1280 s) they idled for 830 s
+#: on one worker and ~870 s on each browser worker. Each is finished after the last test of the
+#: worker's run that uses it (the next test does not: the tests using one of them are one xdist
+#: group, run in one stretch); a later test that asks for it again simply starts it again.
+RELEASE_EARLY = ("app_env", "pg_server", "dask_cluster", "service", "browser")
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_teardown(item, nextitem):
+    result = yield
+    if nextitem is not None:
+        needed = set(getattr(nextitem, "fixturenames", ()))
+        used = set(getattr(item, "fixturenames", ()))
+        defs = getattr(getattr(item, "_fixtureinfo", None), "name2fixturedefs", {})
+        for name in RELEASE_EARLY:
+            if name in used and name not in needed:
+                for fd in defs.get(name, ()):
+                    if fd.scope == "session":
+                        fd.finish(item._request)   # its dependents first (their finalizers are on it)
+    return result
 
 
 # ----------------------------------------------------------------- timeline (suite-time work)
