@@ -76,6 +76,10 @@ class Server:
     def __init__(self, tmp: Path, **env):
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
+        # one request process, not the default two, unless a test asks: these tests send their
+        # requests one at a time, and each process costs ~1.5 CPU-s of imports at every start
+        # (issue 17: a restart test starts its server four times)
+        env.setdefault("TRACKVIB_REQUEST_WORKERS", 1)
         self.env = child_env(TRACKVIB_PORT=self.port, **env)
         self.log = tmp / f"server-{self.port}.log"
         self.proc = None
