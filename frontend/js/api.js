@@ -258,12 +258,14 @@ export async function measurementData(id) {
 
 // ------------------------------------------------------------------ verification
 /** The verification table: {state, job_id, computed_at, rows: [...]} (rows empty while computing).
- *  Reading is a GET; computing it is a POST (it queues a job), done when it was never computed or on refresh. */
-export async function validation({ refresh = false } = {}) {
+ *  Reading is a GET; computing it is a POST (it queues a job), done when it was never computed or on refresh.
+ *  ``cases``: the ids of a selection of cases (default: every case); a selection is computed and cached apart. */
+export async function validation({ refresh = false, cases = [] } = {}) {
   let x;
   if (!refresh) {
-    try { x = await request("GET", "/validation"); } catch (err) { if (err.status !== 404) throw err; }
+    const q = cases.length ? `?cases=${encodeURIComponent(cases.join(","))}` : "";
+    try { x = await request("GET", "/validation" + q); } catch (err) { if (err.status !== 404) throw err; }
   }
-  if (x === undefined) x = await request("POST", "/validation", { json: { refresh } });
+  if (x === undefined) x = await request("POST", "/validation", { json: cases.length ? { refresh, cases } : { refresh } });
   return Array.isArray(x) ? { state: "succeeded", rows: x } : x;
 }

@@ -85,13 +85,22 @@ def groups_of(service, job_id: str) -> set[str]:
 
 
 # ------------------------------------------------------------------ tests
+#: The cases of the verification page's test: a closed form that passes and two published numbers
+#: the model does not reproduce (known discrepancies, each shown with its reason). The page draws
+#: every row the same way, so a few rows check what the whole table did; the table of every case
+#: cost ~28 CPU-s of the browser service's worker (`trackvib validate`: 69 cases, 28.7 CPU-s; these
+#: three 1.6 beyond the imports), and its cases are each run by tests/validation/test_validate.py
+#: (issue 17: suite CPU). ``#/validation?cases=`` is the page's link to a few cases.
+VERIFICATION_CASES = ("hertz-circular", "levels-paper001-ratp", "solares-published")
+
+
 @pytest.fixture(scope="module", autouse=True)
 def verification_table(service):
-    """The verification table (every case, minutes of one worker) computes while this file's
-    tests run, for test_verification_table_page. Started here rather than with the service: the
-    browser tests run in two xdist groups with a service each (tests/conftest.py), and only the
-    one holding this file needs the table."""
-    service.api("POST", "/validation")
+    """The verification table of VERIFICATION_CASES computes while this file's tests run, for
+    test_verification_table_page. Started here rather than with the service: the browser tests
+    run in two xdist groups with a service each (tests/conftest.py), and only the one holding
+    this file needs the table."""
+    service.api("POST", "/validation", json={"cases": list(VERIFICATION_CASES)})
 
 
 def test_service_serves_plotly(service):
@@ -315,13 +324,16 @@ def test_jobs_list_and_compare_runs_with_synchronised_axes(page, service):
 
 
 def test_verification_table_page(page, service):
-    page.goto(service.url + "/#/validation")
+    page.goto(service.url + "/#/validation?cases=" + ",".join(VERIFICATION_CASES))
     page.wait_for_selector("#validation-table table.validation", timeout=240_000)
-    rows = service.api("GET", "/validation").json()["rows"]
+    rows = service.api("GET", "/validation", params={"cases": ",".join(VERIFICATION_CASES)}).json()["rows"]
+    assert sorted(r["id"] for r in rows) == sorted(VERIFICATION_CASES)
+    assert page.locator("#validation-selection a[href='#/validation']").count() == 1  # the way to every case
     assert page.locator("table.validation tbody tr").count() == len(rows) > 0
     passed = sum(r["status"] == "pass" for r in rows)
     assert f"{passed} of {len(rows)} cases pass" in page.inner_text("#validation-table")
     known = [r for r in rows if r["status"] == "known-discrepancy"]
+    assert passed and known, rows  # both kinds of row are drawn
     assert page.locator("tr.known").count() == len(known)
     for r in known:  # the reason is shown, not just a red mark
         assert r["known_discrepancy"][:60] in page.inner_text(f"tr[data-id='{r['id']}']")

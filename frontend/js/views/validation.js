@@ -3,9 +3,15 @@
 import * as api from "../api.js";
 import { el, clear, fmt, prettyUnit } from "../util.js";
 
-export async function validationView(main) {
+export async function validationView(main, { query } = {}) {
+  // #/validation?cases=id1,id2: the rows of those cases only (a link to a few cases), computed apart
+  const cases = ((query && query.get("cases")) || "").split(",").map((c) => c.trim()).filter(Boolean);
   main.append(el("h1", {}, "Verification"),
     el("p", {}, "Each row checks the model against a closed form or a published number; the tolerance says how far apart they may be and why."));
+  if (cases.length) {
+    main.append(el("p", { class: "hint", id: "validation-selection" }, `A selection of ${cases.length} case${cases.length > 1 ? "s" : ""}: ${cases.join(", ")}. `,
+      el("a", { href: "#/validation" }, "Every case")));
+  }
   const box = el("div", { class: "card", id: "validation-table", "aria-live": "polite" });
   const refresh = el("button", { type: "button", class: "secondary" }, "Recompute now");
   main.append(el("div", { class: "toolbar" }, refresh), box);
@@ -15,7 +21,7 @@ export async function validationView(main) {
   const load = async (force = false) => {
     clearTimeout(timer);
     let out;
-    try { out = await api.validation({ refresh: force }); } catch (err) {
+    try { out = await api.validation({ refresh: force, cases }); } catch (err) {
       clear(box).append(el("div", { class: "error", role: "alert" }, err.message));
       return;
     }
