@@ -44,8 +44,8 @@ _SHARED = ("app_env", "dask_cluster")
 #: (session fixtures are per worker; on one worker both groups share them). One group was the
 #: suite's critical path: 680 s on one worker in a quiet 3-worker run, longer than the suite's
 #: 10-minute goal. The files are split by their measured wall time (TRACKVIB_TEST_TIMELINE, load
-#: 10-12, one worker: 380 s and 397 s); the verification table, the longest background job, is
-#: computed by the service of the group holding test_dashboard.py.
+#: 10-12, one worker: 380 s and 397 s); the verification table (three cases since issue 17, not
+#: every case: ~28 CPU-s less) is computed by the service of the group holding test_dashboard.py.
 E2E_B = {"test_compare_ui.py", "test_hammer_upload_ui.py", "test_measured_ui.py", "test_rig_ui.py",
          "test_turnout_ui.py"}
 
