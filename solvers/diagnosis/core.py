@@ -244,9 +244,12 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
     # the waveform view counts only where the model predicts the waveform: with an RMSD of
     # ~1 before (no survey, or above its resolution) the roughness's unknown phase decides it
     waveform_known = other != "time" or row["validation_time_before"] < WAVEFORM_KNOWN_RMSD
-    combined = row["combined_gain_pct"] if waveform_known else row["gain_pct"]
-    row["other_view_used"] = bool(waveform_known)
-    other_ok = not waveform_known or row["other_gain_pct"] >= (-MAX_OTHER_LOSS_PCT if impact else -MAX_WORSE_PCT)
+    # and only for a cause whose parameters that view can judge (Cause.other_view_judges: not
+    # the speed factor, whose band levels move as much where no speed error is)
+    used = waveform_known and get(cause).other_view_judges
+    combined = row["combined_gain_pct"] if used else row["gain_pct"]
+    row["other_view_used"] = bool(used)
+    other_ok = not used or row["other_gain_pct"] >= (-MAX_OTHER_LOSS_PCT if impact else -MAX_WORSE_PCT)
     row["claimed"] = bool(sig and row["gain_pct"] >= row["min_gain_pct"]
                           and (impact or combined >= 0.5 * row["min_gain_pct"]) and other_ok)
     row["claim_basis"] = "gain" if row["claimed"] else None

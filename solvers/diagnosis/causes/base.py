@@ -97,6 +97,13 @@ class Cause:
     #: that mass fitted (:meth:`nuisance_base`; solvers.diagnosis.nuisance). False: the
     #: scenario's nominal car, so the mass cannot move the cause's parameters
     fits_unsprung: bool = False
+    #: whether the other view of the data (core: the band levels for a cause fitted on the
+    #: waveform, envelope or impacts; the waveform for a spectral one, where the model predicts
+    #: it) may refuse the claim when the fit makes it worse. False where that view moves as much
+    #: under the cause's parameter on data WITHOUT the cause as it does where the cause is
+    #: present, so that its loss says nothing of the cause (the speed factor:
+    #: speed_error.SPEED_OTHER_VIEW_NOTE)
+    other_view_judges: bool = True
 
     @property
     def metric(self) -> str:

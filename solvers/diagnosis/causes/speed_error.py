@@ -30,6 +30,22 @@ SPEED_FACTOR_TOL = 0.01
 #: as the top cause. 3.5 % clears the largest (3.2 %); world 2's speed errors are 5–15 %, world
 #: 1's 4–8 %. A smaller speed error needs the vehicle's own axle geometry (or a detector pair).
 SPEED_EFFECT_MIN = 0.035
+#: Why the band levels (the speed's other view) do not refuse a speed claim
+#: (Cause.other_view_judges), measured on world 2's TUNING cases (round 0,
+#: benchmarks/claim_repeat.py, 2026-12-18, helper i10c). Validated band-level gain of the speed
+#: fit where the speed is off: −11.7 / +15.3 / +17.0 % (t-speed_error-0/1/2, true factors
+#: 1.054 / 1.055 / 1.069, fitted 1.062 / 1.058 / 1.081); where it is not: −9.5 … +9.9 % on the
+#: 7 cases run (t-drift-0 −9.5, t-layer_damping-1 −7.7, t-layer_damping-2 +9.9; t-combined-0,
+#: t-corrugation-0, t-foundation_stiffness-0, t-layer_damping-0 within ±4 %), the fitted
+#: factors 0.968–1.019. The band levels after the roughness fit swing by ±10 % under a speed
+#: change of 1–3 % (the band-level misfit is rough in the parameters, docs/diagnosis_world2.md),
+#: so a loss there says nothing against a speed error; the former 2 % veto refused
+#: t-speed_error-0's 60 % envelope gain. What tells a speed error apart is the effect test
+#: (|factor − 1| > SPEED_EFFECT_MIN): none of the 7 absent cases passes it (largest 3.2 %,
+#: t-layer_damping-2), though their envelope gains reach 16.4 % (t-foundation_stiffness-0),
+#: 13.4 % (t-drift-0) and 12.8 % (t-layer_damping-2), above the 5 % gain threshold; every
+#: present one does (5.8–8.1 %).
+SPEED_OTHER_VIEW_NOTE = "band levels not a veto: they move as much under a 1–2 % speed change where no speed error is"
 
 
 class SpeedError(Cause):
@@ -37,6 +53,7 @@ class SpeedError(Cause):
     impact = False
     bias_dominated = ()
     uses = "power envelope (axle passage pattern); the waveform where a survey resolves it"
+    other_view_judges = False     # SPEED_OTHER_VIEW_NOTE
 
     def evidence(self, obs) -> dict:
         r0, fs, cal, ext = obs.r0, obs.fs, obs.cal, obs.ext
