@@ -22,6 +22,14 @@ CORRUGATION_MAX_M = 0.3
 #: Smallest relative wavelength difference two independent corrugation fits can resolve [-]:
 #: the half-width of the fit's fine scan on the time record (_refine_corrugation).
 CORRUGATION_SCAN_REL = 0.005
+#: Not widened (world 2 TUNING cases, round 0, benchmarks/claim_repeat.py, 2026-12-18, helper
+#: i10c): the two passages' wavelengths differ by 0.16 / 5.27 / 1.13 % where a corrugation is
+#: (t-corrugation-0/1/2; 1.3 / 22.8 / 42.7 times their combined 1-σ, which is not their error)
+#: and by 0.007 % (t-none-0), 0.94 % (t-combined-0), 1.7 % (t-foundation_stiffness-0) … where
+#: none is, both fits passing the effect test: a tolerance admitting t-corrugation-2 (1.13 %)
+#: admits t-combined-0, one admitting t-corrugation-1 admits four more. Their validated gains
+#: (2.2 and 4.9 %) sit among the absent ones' (up to 2.3 %, t-speed_error-2). No tolerance and
+#: no gain floor separates them with a margin on these data.
 
 
 class Corrugation(Cause):

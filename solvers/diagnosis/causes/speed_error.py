@@ -34,17 +34,20 @@ SPEED_EFFECT_MIN = 0.035
 #: (Cause.other_view_judges), measured on world 2's TUNING cases (round 0,
 #: benchmarks/claim_repeat.py, 2026-12-18, helper i10c). Validated band-level gain of the speed
 #: fit where the speed is off: −11.7 / +15.3 / +17.0 % (t-speed_error-0/1/2, true factors
-#: 1.054 / 1.055 / 1.069, fitted 1.062 / 1.058 / 1.081); where it is not: −9.5 … +9.9 % on the
-#: 7 cases run (t-drift-0 −9.5, t-layer_damping-1 −7.7, t-layer_damping-2 +9.9; t-combined-0,
-#: t-corrugation-0, t-foundation_stiffness-0, t-layer_damping-0 within ±4 %), the fitted
-#: factors 0.968–1.019. The band levels after the roughness fit swing by ±10 % under a speed
-#: change of 1–3 % (the band-level misfit is rough in the parameters, docs/diagnosis_world2.md),
-#: so a loss there says nothing against a speed error; the former 2 % veto refused
-#: t-speed_error-0's 60 % envelope gain. What tells a speed error apart is the effect test
-#: (|factor − 1| > SPEED_EFFECT_MIN): none of the 7 absent cases passes it (largest 3.2 %,
-#: t-layer_damping-2), though their envelope gains reach 16.4 % (t-foundation_stiffness-0),
-#: 13.4 % (t-drift-0) and 12.8 % (t-layer_damping-2), above the 5 % gain threshold; every
-#: present one does (5.8–8.1 %).
+#: 1.054 / 1.055 / 1.069, fitted 1.062 / 1.058 / 1.081); where it is not: −11.0 … +9.9 % on
+#: the 10 cases run (t-none-0 −11.0, t-drift-0 −9.5, t-layer_damping-1 −7.7, t-layer_damping-2
+#: +9.9; t-combined-0, t-corrugation-0/1/2, t-foundation_stiffness-0, t-layer_damping-0 within
+#: ±4 %), the fitted factors 0.968–1.019. The band levels after the roughness fit swing by
+#: ±10 % under a speed change of 1–3 % (the band-level misfit is rough in the parameters,
+#: docs/diagnosis_world2.md), so a loss there says nothing against a speed error; the former 2 %
+#: veto refused t-speed_error-0's 60 % envelope gain (its whole diagnosis: sensor_bandwidth, now
+#: speed_error). What tells a speed error apart is the effect test (|factor − 1| >
+#: SPEED_EFFECT_MIN): none of the 10 absent cases passes it (largest 3.2 %, t-layer_damping-2),
+#: though their envelope gains reach 16.4 % (t-foundation_stiffness-0), 13.4 % (t-drift-0) and
+#: 12.8 % (t-layer_damping-2), above the 5 % gain threshold; every present one does (5.4–8.1 %).
+#: The two passages' factors differ by 0.002 / 0.002 / 0.027 where the speed is off and by up
+#: to 0.041 where it is not (t-corrugation-2): the agreement tolerance (SPEED_FACTOR_TOL) is
+#: no separator either and is left as it was (no tuning case is claimed or lost by it).
 SPEED_OTHER_VIEW_NOTE = "band levels not a veto: they move as much under a 1–2 % speed change where no speed error is"
 
 
