@@ -25,8 +25,10 @@ Protocol (docs/diagnosis.md):
    candidate that fixes one view of the data by spoiling the other ranks low); a cause is
    claimed when its gain on its primary misfit reaches ``min_gain_pct``, its combined gain at
    least half of that, and its parameters differ from the nominal by more than their stated
-   effect threshold ("gain" basis). Below its threshold a candidate is claimed on
-   "agreement" when, fitted again independently on the validation data over the validation
+   effect threshold ("gain" basis); the other view of the data (band levels or waveform)
+   must not be made worse, except for a cause whose parameters that view cannot judge
+   (``Cause.other_view_judges``: the speed factor, world 2 tuning). Below its threshold a
+   candidate is claimed on "agreement" when, fitted again independently on the validation data over the validation
    model, the two fits agree (the cause's :meth:`~solvers.diagnosis.causes.base.Cause.agree`:
    the same axle and length, joint position, wavelength, frequency … within their resolution),
    both fits pass the effect test, its validated gain reaches half its threshold
