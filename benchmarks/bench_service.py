@@ -67,7 +67,7 @@ def scenario(**double) -> dict:
 
 
 class Service:
-    def __init__(self, workers: int, root: Path = ROOT, **env):
+    def __init__(self, workers: int, root: Path = ROOT, python: str = sys.executable, **env):
         s = socket.socket()
         s.bind(("127.0.0.1", 0))
         self.port = s.getsockname()[1]
@@ -79,7 +79,7 @@ class Service:
                  TRACKVIB_ANALYSIS_MODULES='["jobdouble"]',
                  TRACKVIB_DATA_DIR=self.tmp.name, TRACKVIB_PORT=str(self.port), TRACKVIB_WORKERS=str(workers),
                  TRACKVIB_QUEUE_LIMIT="100000", **{k: str(v) for k, v in env.items()})
-        self.proc = subprocess.Popen([sys.executable, "-m", "backend.service_cli", "serve"], cwd=root, env=e,
+        self.proc = subprocess.Popen([python, "-m", "backend.service_cli", "serve"], cwd=root, env=e,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         end = time.monotonic() + 60
         while time.monotonic() < end:
@@ -178,16 +178,17 @@ def bench_latency(n: int) -> dict:
             "phases_median_ms": phases}
 
 
-def bench_latency_against(n: int, other: Path, other_first: bool = False) -> dict:
+def bench_latency_against(n: int, other: Path, other_first: bool = False, other_python: str = sys.executable) -> dict:
     """Latency of this checkout and of ``other`` (another checkout, e.g. ``git worktree add
     /tmp/base main``), both services up at once and the jobs alternated between them, so that
     the machine's load (which moves the figures by a factor of three on a shared machine) hits
     both alike. ``other_first``: start the other checkout's service first (on 2026-12-18 the
     branch's p95 was above main's in five runs of five when it was started first, at or below
     in four of four when started second; two A/A runs did not show the order mattering: run
-    both orders)."""
+    both orders). ``other_python``: the other checkout's interpreter (its own virtual
+    environment, when the two differ in their dependencies)."""
     order = [("other", other), ("this", ROOT)] if other_first else [("this", ROOT), ("other", other)]
-    svcs = {k: Service(workers=2, root=r) for k, r in order}
+    svcs = {k: Service(workers=2, root=r, python=other_python if k == "other" else sys.executable) for k, r in order}
     lat: dict[str, list[float]] = {k: [] for k in svcs}
     ph: dict[str, list[dict]] = {k: [] for k in svcs}
     try:
@@ -301,10 +302,13 @@ def main(argv=None) -> int:
                     help="latency only: this checkout against another one, jobs alternated between the two")
     ap.add_argument("--other-first", action="store_true",
                     help="with --against: start the other checkout's service first (run both orders)")
+    ap.add_argument("--other-python", metavar="PYTHON", default=sys.executable,
+                    help="with --against: the other checkout's Python (e.g. its .venv/bin/python, when its "
+                         "dependencies differ from this one's); default this interpreter")
     a = ap.parse_args(argv)
     n_lat, n_jobs, n_runs = (10, 40, 40) if a.quick else (50, 200, 200)
     if a.against:
-        r = bench_latency_against(n_lat, a.against.resolve(), a.other_first)
+        r = bench_latency_against(n_lat, a.against.resolve(), a.other_first, a.other_python)
         for k, name in (("other", str(a.against)), ("this", str(ROOT))):
             print(f"latency (trivial job, embedded, {r['n']} alternated) {name}: median {r[k]['median_ms']:.0f} ms, "
                   f"p95 {r[k]['p95_ms']:.0f} ms; service CPU {r[k]['cpu_ms']:.0f} ms per job (all its processes, "
