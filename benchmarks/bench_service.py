@@ -27,7 +27,7 @@ service's own cost (HTTP, database, Dask, result files), not a solver's.
    worker's datagram, which was left out at merge) at load 5-9: 0.90-1.08 of main's median in nine runs (median 0.93), main
    35-48 ms median, 45-84 ms p95; the p95 of two copies of one code differs by 5-8 ms (A/A).
    Sixth round (uvloop for uvicorn, uvloop for uvicorn and Dask, httptools; main under its own
-   venv with ``--other-python``) at load 3-5: median ratio to main 0.99-1.02 per variant (20 runs), main 35-62 ms
+   venv with ``--other-python``) at load 3-5: median ratio to main 0.98-1.02 per variant (24 runs; A/A 0.98-1.07), main 35-64 ms
    median; none adopted.
    ``--other-first`` starts the other checkout's service first (run both orders);
    ``--other-python`` runs the other checkout under its own interpreter (compare a dependency). The tables
