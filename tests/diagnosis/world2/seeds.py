@@ -12,8 +12,9 @@ on 2026-12-18, so the ``w-`` set (added 2026-12-18 in the eighth session, the sa
 sample. The ``w-`` set was run on 2026-12-18 and a decision (a revert) was taken on it, so the
 ``x-`` set (added 2026-12-18 at the start of the ninth session, before any of its cases was
 generated: the ``v-`` survey pattern, other controls' and outside effects' bands, the ``v-`` pairs
-with new draws) is the next fresh sample: it is run only by the lead, on the code to be
-reported. Everything else about a case
+with new draws) is the next fresh sample, run only by the lead on the code to be reported: it
+was run once, on d543089 (docs/diagnosis_world2.md, "Fourth held-out set"), so the next honest
+figure needs a fifth set. Everything else about a case
 (parameters, sample rate, units, sign conventions, wheel detector, car types, site) is drawn
 from a generator seeded by the case id, so a case is reproducible from its id alone.
 
