@@ -151,6 +151,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 def _diagnose_world1(hidden, causes=None, seed=0, min_gain=None):
     import truth_world as tw
+
     from solvers.diagnosis import diagnose
     scn, passages = tw.make_passages(hidden, speeds=(18.0, 24.0), seed=seed)
     opts = {"max_causes": 1, **({"causes": causes} if causes else {}), **({"min_gain_pct": min_gain} if min_gain else {})}
@@ -172,7 +173,6 @@ def test_a_cause_below_its_gain_threshold_is_claimed_on_agreement(cause):
     and it is claimed on that basis, the verdict saying so. Measured on this code: flat axle 3
     both, lengths 45.7 and 43.2 mm (truth 59 mm: the length's model-form bias, the same on
     both); corrugation 50.48 and 50.41 mm (truth 50.50 mm), 0.14 % apart (tolerance 0.52 %)."""
-    import numpy as np
     from test_diagnosis import PARAM_SEED, TOL, _truth_params, _within, draw
 
     from solvers.diagnosis.core import AGREEMENT_MIN_GAIN_FRACTION
@@ -218,30 +218,12 @@ def _rule_row(monkeypatch, cause, params, opt):
     (a validated gain of 5 %: positive, below every threshold, above half of the 5 % ones…
     irrelevant here) — only the claim rule's branching runs. Returns (row, the causes whose
     second fit ran)."""
-    from types import SimpleNamespace
-
-    from solvers.diagnosis import core
-    from solvers.diagnosis.causes.base import Cause
     from solvers.diagnosis.model import Extension
+    from tests.diagnosis.stubbed_claim import evaluate_stubbed
 
     ext = Extension(ballast_factor=0.7)
-    monkeypatch.setattr(core, "fit_cause", lambda c, ctx, base, ev: Fit(c, ext, dict(params)))
-    monkeypatch.setattr(core, "transfer", lambda fit, val, base: ext)
-    monkeypatch.setattr(Cause, "retune", lambda self, ctx, e: e)
-    # the stiffness and damping candidates' unsprung-mass fit (a model run) left out too
-    monkeypatch.setattr(Cause, "nuisance_base", lambda self, ctx, base: base)
-    monkeypatch.setattr(core, "misfit", lambda ctx, e, k: 0.95 if e == ext else 1.0)
     monkeypatch.setattr(type(REGISTRY[cause]), "significant", lambda self, *a, **k: (True, "stub"))
-    ran = []
-
-    def fake_agreement(c, fit, cal, val, base_val, opt):
-        ran.append(c)
-        return {"agreement": False, "agreement_reason": "stub", "validation_fit_parameters": {},
-                "validation_fit_significant": False, "agreement_seconds": 0.0}
-    monkeypatch.setattr(core, "_agreement", fake_agreement)
-    ctx = SimpleNamespace(recs=[SimpleNamespace(bands=(np.array([20.0]), np.array([1000.0])))])
-    row = core._evaluate_fit(cause, ctx, ctx, Extension(), {}, opt)
-    return row, ran
+    return evaluate_stubbed(monkeypatch, cause, ext, params, lambda ctx, e, k: 0.95 if e == ext else 1.0, opt)
 
 
 def test_a_cause_that_may_not_claim_on_agreement_skips_its_second_fit(monkeypatch):

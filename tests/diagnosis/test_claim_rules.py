@@ -8,16 +8,13 @@ with each cause's own effect test.
 """
 from __future__ import annotations
 
-from types import SimpleNamespace
-
-import numpy as np
 import pytest
 
 from solvers.diagnosis import DiagnosisOptions, core
-from solvers.diagnosis.causes import REGISTRY, Fit
-from solvers.diagnosis.causes.base import Cause
+from solvers.diagnosis.causes import REGISTRY
 from solvers.diagnosis.causes.speed_error import SPEED_EFFECT_MIN
 from solvers.diagnosis.model import Extension
+from tests.diagnosis.stubbed_claim import evaluate_stubbed
 
 
 def _row(monkeypatch, cause, params, after, time_before=0.5):
@@ -25,25 +22,12 @@ def _row(monkeypatch, cause, params, after, time_before=0.5):
     misfits to ``after`` (kind → misfit after the fit; every misfit is 1 before it, the time
     misfit ``time_before``: below WAVEFORM_KNOWN_RMSD, the waveform predicted)."""
     ext = Extension(speed=20.0 * params.get("speed_factor", 1.0))
-    monkeypatch.setattr(core, "fit_cause", lambda c, ctx, base, ev: Fit(c, ext, dict(params)))
-    monkeypatch.setattr(core, "transfer", lambda fit, val, base: ext)
-    monkeypatch.setattr(Cause, "retune", lambda self, ctx, e: e)
-    monkeypatch.setattr(Cause, "nuisance_base", lambda self, ctx, base: base)
     monkeypatch.setattr(core, "parameter_uncertainty", lambda fit, ctx, base: {})
 
     def misfit(ctx, e, k):
         before = time_before if k == "time" else 1.0
         return after.get(k, before) if e == ext else before
-    monkeypatch.setattr(core, "misfit", misfit)
-    ran = []
-
-    def fake_agreement(c, fit, cal, val, base_val, opt):
-        ran.append(c)
-        return {"agreement": False, "agreement_reason": "stub", "validation_fit_parameters": {},
-                "validation_fit_significant": False, "agreement_seconds": 0.0}
-    monkeypatch.setattr(core, "_agreement", fake_agreement)
-    ctx = SimpleNamespace(recs=[SimpleNamespace(bands=(np.array([20.0]), np.array([1000.0])))])
-    return core._evaluate_fit(cause, ctx, ctx, Extension(), {}, DiagnosisOptions())
+    return evaluate_stubbed(monkeypatch, cause, ext, params, misfit, DiagnosisOptions())[0]
 
 
 def test_the_band_levels_do_not_refuse_a_speed_error(monkeypatch):
