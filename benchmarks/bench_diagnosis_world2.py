@@ -289,7 +289,7 @@ def write_doc(section: str, text: str):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--set", choices=["t", "h", "v", "w", "x"], help="tuning (t), held-out (h), second (v), third (w) or fourth (x) held-out")
+    ap.add_argument("--set", choices=list(seeds.SETS), help="; ".join(f"{k}: {v}" for k, v in seeds.SETS.items()))
     ap.add_argument("--only", help="case id or id prefix")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--flags", choices=FLAG_SETS, default="current")
@@ -336,7 +336,7 @@ def main(argv=None) -> int:
         store.write_text(json.dumps(merged, indent=1, default=str))
     sets = {c.id[0] for c in cases}
     for s in sorted(sets):
-        name = {"t": "tuning", "h": "held-out", "v": "second held-out", "w": "third held-out", "x": "fourth held-out"}[s]
+        name = seeds.SETS[s]
         stamp = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
         if not partial:                    # the whole set ran
             rr = [r for r in rows if r["id"].startswith(s + "-")]

@@ -142,7 +142,7 @@ def _one(cid: str) -> tuple[str, float, str]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tests.diagnosis.world2.generate", description=__doc__.split("\n")[0])
     ap.add_argument("--only", help="case id or id prefix (e.g. 'h-', 't-wheel_flat')")
-    ap.add_argument("--set", choices=["t", "h", "v", "w", "x"], help="tuning (t), held-out (h), second (v), third (w) or fourth (x) held-out set")
+    ap.add_argument("--set", choices=list(seeds.SETS), help="; ".join(f"{k}: {v}" for k, v in seeds.SETS.items()))
     ap.add_argument("--jobs", type=int, default=1, help="parallel processes (the machine is shared: keep 1)")
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
     ap.add_argument("--force", action="store_true", help="regenerate even when cached")

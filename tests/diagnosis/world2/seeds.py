@@ -1,4 +1,4 @@
-"""The cases of world 2: a TUNING set (``t-``) and four HELD-OUT sets (``h-``, ``v-``, ``w-``, ``x-``).
+"""The cases of world 2: a TUNING set (``t-``) and five HELD-OUT sets (``h-``, ``v-``, ``w-``, ``x-``, ``y-``).
 
 Every case is one hidden cause (a catalogue cause of ``solvers.diagnosis.inputs.CAUSES``),
 ``none`` (a control), an outside-catalogue effect (truth: ``unexplained``) or two catalogue
@@ -14,7 +14,10 @@ sample. The ``w-`` set was run on 2026-12-18 and a decision (a revert) was taken
 generated: the ``v-`` survey pattern, other controls' and outside effects' bands, the ``v-`` pairs
 with new draws) is the next fresh sample, run only by the lead on the code to be reported: it
 was run once, on d543089 (docs/diagnosis_world2.md, "Fourth held-out set"), so the next honest
-figure needs a fifth set. Everything else about a case
+figure needs a fifth set: ``y-`` (added 2026-12-18 at the start of the tenth session, before any
+helper started and before any of its cases was generated: the ``w-`` survey pattern and pairs
+with new draws, the controls' and outside effects' bands shifted), run only by the lead on the
+code to be reported. Everything else about a case
 (parameters, sample rate, units, sign conventions, wheel detector, car types, site) is drawn
 from a generator seeded by the case id, so a case is reproducible from its id alone.
 
@@ -32,6 +35,9 @@ import numpy as np
 CATALOGUE = ("wheel_flat", "rail_joint", "corrugation", "unmodelled_resonance", "sensor_bandwidth",
              "foundation_stiffness", "layer_damping", "hanging_sleeper", "speed_error")
 OUTSIDE = ("drift", "rattle", "loose_sensor")
+#: the sets by id prefix, with the name the benchmark's tables and the CLIs use
+SETS = {"t": "tuning", "h": "held-out", "v": "second held-out", "w": "third held-out",
+        "x": "fourth held-out", "y": "fifth held-out"}
 BANDS = {"low": (5.0, 12.0), "mid": (12.0, 25.0), "high": (25.0, 40.0)}
 COMBINED = [("wheel_flat", "foundation_stiffness"), ("rail_joint", "sensor_bandwidth"),
             ("corrugation", "layer_damping"), ("speed_error", "unmodelled_resonance"),
@@ -84,37 +90,32 @@ def _cases() -> list[Case]:
         out.append(Case(f"t-combined-{i}", pair, ["mid", "high"][i], i == 0))
     for i, pair in enumerate(COMBINED[2:]):
         out.append(Case(f"h-combined-{i}", pair, list(BANDS)[i % 3], i % 2 == 0))
-    # the second held-out set: its ids seed new draws of every parameter
-    for k, c in enumerate(CATALOGUE):
-        for i, band in enumerate(BANDS):
-            out.append(Case(f"v-{c}-{i}", (c,), band, (i + k) % 2 == 0))
-    for i, (band, sv) in enumerate([("low", True), ("mid", False), ("high", True)]):
-        out.append(Case(f"v-none-{i}", (), band, sv))
-    for j, c in enumerate(OUTSIDE):
-        out.append(Case(f"v-{c}-0", (c,), list(BANDS)[j], j % 2 == 1))
-    for i, pair in enumerate([COMBINED[0], COMBINED[3], COMBINED[5]]):
-        out.append(Case(f"v-combined-{i}", pair, list(BANDS)[(i + 1) % 3], i % 2 == 1))
-    # the third held-out set: new ids, so new draws; survey states the other way round from v-
-    for k, c in enumerate(CATALOGUE):
-        for i, band in enumerate(BANDS):
-            out.append(Case(f"w-{c}-{i}", (c,), band, (i + k) % 2 == 1))
-    for i, (band, sv) in enumerate([("low", False), ("mid", True), ("high", False)]):
-        out.append(Case(f"w-none-{i}", (), band, sv))
-    for j, c in enumerate(OUTSIDE):
-        out.append(Case(f"w-{c}-0", (c,), list(BANDS)[(j + 1) % 3], j % 2 == 0))
-    for i, pair in enumerate([COMBINED[1], COMBINED[2], COMBINED[4]]):
-        out.append(Case(f"w-combined-{i}", pair, list(BANDS)[i % 3], i % 2 == 0))
-    # the fourth held-out set: new ids, so new draws
-    for k, c in enumerate(CATALOGUE):
-        for i, band in enumerate(BANDS):
-            out.append(Case(f"x-{c}-{i}", (c,), band, (i + k) % 2 == 0))
-    for i, (band, sv) in enumerate([("low", True), ("mid", False), ("high", False)]):
-        out.append(Case(f"x-none-{i}", (), band, sv))
-    for j, c in enumerate(OUTSIDE):
-        out.append(Case(f"x-{c}-0", (c,), list(BANDS)[(j + 2) % 3], j % 2 == 1))
-    for i, pair in enumerate([COMBINED[0], COMBINED[3], COMBINED[5]]):
-        out.append(Case(f"x-combined-{i}", pair, list(BANDS)[(i + 2) % 3], i % 2 == 0))
+    # the second to fifth held-out sets: their ids seed new draws of every parameter
+    _fresh(out, "v", 0, [("low", True), ("mid", False), ("high", True)], 0, 1, [0, 3, 5], 1, 1)
+    # survey states the other way round from v-
+    _fresh(out, "w", 1, [("low", False), ("mid", True), ("high", False)], 1, 0, [1, 2, 4], 0, 0)
+    _fresh(out, "x", 0, [("low", True), ("mid", False), ("high", False)], 2, 1, [0, 3, 5], 2, 0)
+    # the w- survey pattern and pairs, the controls' and outside effects' bands shifted
+    _fresh(out, "y", 1, [("low", False), ("mid", True), ("high", True)], 2, 0, [1, 2, 4], 1, 1)
     return out
+
+
+def _fresh(out: list, p: str, parity: int, controls: list, shift: int, oparity: int,
+           pairs: list, pshift: int, pparity: int) -> None:
+    """One fresh held-out set ``p-``: per catalogue cause one case per speed band (a survey when
+    the band's index plus the cause's is of ``parity``), the ``controls`` (band, survey), one case
+    of each outside effect (bands shifted by ``shift``), and the combined ``pairs`` (indices of
+    COMBINED, bands shifted by ``pshift``, a survey for the pair index of ``pparity``)."""
+    bands = list(BANDS)
+    for k, c in enumerate(CATALOGUE):
+        for i, band in enumerate(bands):
+            out.append(Case(f"{p}-{c}-{i}", (c,), band, (i + k) % 2 == parity))
+    for i, (band, sv) in enumerate(controls):
+        out.append(Case(f"{p}-none-{i}", (), band, sv))
+    for j, c in enumerate(OUTSIDE):
+        out.append(Case(f"{p}-{c}-0", (c,), bands[(j + shift) % 3], j % 2 == oparity))
+    for i, n in enumerate(pairs):
+        out.append(Case(f"{p}-combined-{i}", COMBINED[n], bands[(i + pshift) % 3], i % 2 == pparity))
 
 
 CASES = _cases()
@@ -123,7 +124,7 @@ BY_ID = {c.id: c for c in CASES}
 
 def select(only: str | None = None, set_: str | None = None) -> list[Case]:
     """Cases whose id starts with ``only`` (an id or a prefix such as 'h-' or 't-wheel'; several
-    separated by commas), in set t, h, v, w or x."""
+    separated by commas), in one of SETS."""
     cs = CASES
     if set_:
         cs = [c for c in cs if c.id.startswith(set_.rstrip("-") + "-")]
