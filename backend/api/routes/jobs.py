@@ -52,7 +52,8 @@ def _uploads(store: Store, data_dir: FsPath, user_id: int, refs: list) -> dict:
 @router.post("", status_code=202, response_model=JobOut,
              openapi_extra={"requestBody": {"required": True, "content": {
                  "application/json": {"schema": {"$ref": "#/components/schemas/JobCreate"}}}}},
-             responses={202: {"description": "queued", "headers": {"Warning": {
+             responses={202: {"description": "accepted: state `queued`, its message says whether the engine has it already "
+                                           "('dispatched to the engine') or it waits for a free worker", "headers": {"Warning": {
                             "description": "299 trackvib \"...\" for each deprecated spelling the scenario used that "
                                            "still loads (a rail profile's x/z: write position/elevation) [-]",
                             "schema": {"type": "string"}}}},
