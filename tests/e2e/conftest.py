@@ -177,6 +177,26 @@ def _no_screenshot(monkeypatch) -> None:
     monkeypatch.setattr(ElementHandle, "screenshot", handle_shot)
 
 
+#: The interval [ms] at which ``page.wait_for_function`` evaluates its predicate when a test names
+#: none (Playwright's default is ``"raf"``: every animation frame, which keeps the renderer
+#: producing frames at 60 Hz for as long as the test waits). Measured on a passage's result page
+#: and on the Run form (/tmp benchmark: one chromium, a predicate that stays false for 8 s, two
+#: rounds, load 7): 0.36-0.55 CPU-s of chromium per 8 s with "raf", 0.02-0.06 polling every
+#: 100 ms, 0.03-0.18 idle (issue 17). Every predicate of the browser tests waits for a state
+#: that then holds (a job's state or percentage, a drawn plot, a message), none for one that
+#: lasts less than a frame or two, so 100 ms (the loop of ``wait_succeeded``) checks the same.
+POLL_MS = 100
+
+
+def _poll_by_default(monkeypatch) -> None:
+    from playwright.sync_api import Page
+    real = Page.wait_for_function
+
+    def wait_for_function(self, expression, *, arg=None, timeout=None, polling=None):
+        return real(self, expression, arg=arg, timeout=timeout, polling=POLL_MS if polling is None else polling)
+    monkeypatch.setattr(Page, "wait_for_function", wait_for_function)
+
+
 @pytest.fixture
 def page(browser, service, monkeypatch):
     """A fresh page on the service. plotly.js comes from the service; while the service does
@@ -185,6 +205,7 @@ def page(browser, service, monkeypatch):
     SHOTS.mkdir(exist_ok=True)
     if not SCREENSHOTS:
         _no_screenshot(monkeypatch)
+    _poll_by_default(monkeypatch)
     ctx = browser.new_context(viewport=dict(VIEWPORT), accept_downloads=True)
     pg = ctx.new_page()
     errors: list[str] = []

@@ -24,9 +24,21 @@ DELAY = 0.165  # [s]
 SERIES = "sensor.sleeper.acceleration"
 
 
+#: Simulated time of the time_domain run [s]. The preset's own (None: until the last of the three
+#: cars' 12 wheels is run_in past the reference sleeper) is ~8 s at 25 km/h, 8e5 steps of
+#: 1e-5 s: 14.6 CPU-s of the service's worker (TRACKVIB_TEST_TIMELINE, e2e run of 2026-12-18).
+#: The tests check the page's wiring against the run itself (the field file is the run's own
+#: record, delayed and noised; spectra, bands and the twelve wheels' force panels of whatever
+#: was run), not the passage's physics, so 2 s do: the first bogie's two axles pass the
+#: sensor (0.72 s and 1.02 s) with the 0.165 s delay and 0.4 s of tail inside the record, and
+#: every wheel's force is recorded over the whole run (issue 17: suite CPU).
+TD_DURATION = 2.0
+
+
 @pytest.fixture(scope="module")
 def td_job(service):
-    job = submit(service, scenario(service, "solares-feve", kind="time_domain"))
+    sc = scenario(service, "solares-feve", kind="time_domain", options={"duration": TD_DURATION})
+    job = submit(service, sc)
     end = time.monotonic() + 300
     while job["state"] not in ("succeeded", "failed", "cancelled") and time.monotonic() < end:
         job = service.api("GET", f"/jobs/{job['id']}", params={"wait": 20}).json()
