@@ -38,20 +38,25 @@ def plots(page, root: str = "main") -> list[dict]:
 
 
 def wait_succeeded(page, timeout=JOB_TIMEOUT) -> list[float]:
-    """Wait on the job page until the job succeeded; return the percentages seen."""
-    seen = []
-    end = time.monotonic() + timeout / 1000
-    while time.monotonic() < end:
-        txt = page.inner_text("#job-percent")
-        v = float(txt.replace("%", "").strip())
-        if not seen or seen[-1] != v:
-            seen.append(v)
-        state = page.inner_text("#job-state")
-        if "failed" in state or "cancelled" in state:
-            raise AssertionError(f"job ended {state}: {page.inner_text('main')[:1500]}")
-        if "succeeded" in state:
-            break
-        time.sleep(0.1)
+    """Wait on the job page until the job succeeded; return the percentages seen.
+
+    The page itself samples the percentage and the state every 100 ms (the predicate of one
+    ``wait_for_function``), as a loop here did with two ``inner_text`` calls per sample: the
+    same samples without ~20 round trips a second to the browser while a job runs (0.7-1.0
+    CPU-s of chromium and Playwright's driver less per 25 s of a running job, measured on a
+    12-value sweep's page, issue 17)."""
+    page.evaluate("() => { window.__seenPct = []; }")   # the page's own: a hash route keeps the window
+    state = page.wait_for_function("""() => {
+        const p = document.querySelector('#job-percent'), s = document.querySelector('#job-state');
+        if (!p || !s) return false;
+        const seen = window.__seenPct || (window.__seenPct = []), v = parseFloat(p.textContent.replace('%', ''));
+        if (Number.isFinite(v) && (!seen.length || seen[seen.length - 1] !== v)) seen.push(v);
+        const t = s.textContent;
+        return t.includes('failed') || t.includes('cancelled') || t.includes('succeeded') ? t : false;
+    }""", polling=100, timeout=timeout).json_value()
+    seen = page.evaluate("() => window.__seenPct")
+    if "failed" in state or "cancelled" in state:
+        raise AssertionError(f"job ended {state}: {page.inner_text('main')[:1500]}")
     # the figures are appended and drawn one after another: every figure present being drawn
     # says nothing of the next one; the result region is aria-busy until the last is drawn
     page.wait_for_selector("#result[aria-busy='false']", timeout=timeout)
