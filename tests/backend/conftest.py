@@ -46,8 +46,33 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def quiet_dask_env() -> dict:
+    """``DASK_*`` variables of the service's own defaults for its embedded cluster
+    (backend/jobs/engine.py ``EMBEDDED_DASK_DEFAULTS``: no statistical profiler, the event-loop
+    tick each 250 ms, not 20, the system monitor each 2 s, the memory monitor each 250 ms), for
+    the real ``dask scheduler``/``dask worker`` processes the tests start, which otherwise run
+    Dask's own defaults. Diagnostics only: no heartbeat, timeout or scheduling setting moves.
+    Idle, a scheduler and two workers took 2.22 and 2.37 CPU-s per 30 s with Dask's defaults,
+    0.44 and 0.45 with these (``external_cluster``, two rounds alternated, nice 10, load ~6;
+    issue 17): the session's cluster idles between its tests and under the PostgreSQL API's.
+    A variable already set in the environment is kept."""
+    from backend.jobs.engine import EMBEDDED_DASK_DEFAULTS
+
+    out: dict = {}
+
+    def walk(d, path):
+        for k, v in d.items():
+            if isinstance(v, dict):
+                walk(v, path + [k])
+            else:
+                out["DASK_" + "__".join(x.upper().replace("-", "_") for x in path + [k])] = str(v)
+    walk(EMBEDDED_DASK_DEFAULTS, [])
+    return {k: v for k, v in out.items() if k not in os.environ}
+
+
 def child_env(**extra) -> dict:
     env = dict(os.environ)
+    env.update(quiet_dask_env())
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), str(HERE), env.get("PYTHONPATH", "")])
     env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
     env["TRACKVIB_ANALYSIS_MODULES"] = '["jobdouble"]'
