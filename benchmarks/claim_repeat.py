@@ -45,7 +45,7 @@ def _sigma(fit, ctx, base):
         return {}, f"{type(exc).__name__}: {exc}"
 
 
-def rows_of(case_dir: Path, causes: list[str]) -> list[dict]:
+def rows_of(case_dir: Path, causes: list[str], sigma: bool = True) -> list[dict]:
     inp = diagnosis_input(case_dir, "survey")
     opt = inp.options.model_copy(update={"agreement_all_causes": True})
     p, per = make_contexts(inp)
@@ -80,10 +80,15 @@ def rows_of(case_dir: Path, causes: list[str]) -> list[dict]:
                         "failure": "no validation fit"})
             continue
         fb, cb, bb = fits[1]
-        sa, ea = _sigma(fa, ca, ba)
-        sb, eb = _sigma(fb, cb, bb)
+        sa, ea = _sigma(fa, ca, ba) if sigma else ({}, "not computed (--no-sigma)")
+        sb, eb = _sigma(fb, cb, bb) if sigma else ({}, "not computed (--no-sigma)")
         out.append({"cause": c, "parameters": fa.parameters, "validation_fit_parameters": fb.parameters,
                     "sigma_a": sa, "sigma_b": sb, "sigma_error": (ea, eb),
+                    # what the scenario tells the diagnosis (the sleeper-passing lines n·v/s) and
+                    # each fit's record: speed [m/s], window [s]
+                    "sleeper_spacing_m": float(ca.recs[0].fw.p.s),
+                    "speeds_m_s": [float(ca.speed), float(cb.speed)],
+                    "durations_s": [(ca.i1 - ca.i0) / float(ca.recs[0].fs), (cb.i1 - cb.i0) / float(cb.recs[0].fs)],
                     "agreement_tested_by_diagnosis": agreement_tested_by_diagnosis,
                     "seconds": time.perf_counter() - t0,
                     **{k: row.get(k) for k in ("gain_pct", "other_gain_pct", "calibration_gain_pct", "min_gain_pct",
@@ -130,12 +135,57 @@ def report(out: Path) -> str:
     return "\n".join(lines)
 
 
+def _pitch(lam: float) -> str:
+    """Grassie & Kalousek 1993's ranges: short-pitch 25–80 mm, long-pitch 100–300 mm."""
+    return "short" if 0.025 <= lam <= 0.080 else "long" if 0.100 <= lam <= 0.300 else "neither"
+
+
+def harmonic_offset(lam: float, s: float, v: float, T: float) -> tuple[int, float, float, float]:
+    """(n, offset, resolution, chance) of a corrugation wavelength against the sleeper-passing
+    lines λ_n = s/n (passing frequency n·v/s): the nearest harmonic n, λ/λ_n − 1, the fit's
+    Rayleigh resolution 1/(f_c·T) relative (f_c = v/λ; not finer than the fine scan's
+    CORRUGATION_SCAN_REL), and the fraction of wavelengths near λ that lie within ± that
+    resolution of some harmonic (2·res·n: neighbouring harmonics are 1/n apart relative), i.e.
+    how often a wavelength drawn at random would look as close."""
+    from solvers.diagnosis.causes.corrugation import CORRUGATION_SCAN_REL
+    n = max(int(round(s / lam)), 1)
+    off = lam / (s / n) - 1.0
+    res = max(1.0 / ((v / lam) * T), CORRUGATION_SCAN_REL)
+    return n, off, res, min(2.0 * res * n, 1.0)
+
+
+def harmonics_report(out: Path) -> str:
+    """The corrugation fits against the sleeper-passing lines s/n of the scenario's spacing."""
+    lines = ["| case | present | s [m] | v cal / val [m/s] | λ cal / val [mm] | pitch | n cal / val | λ/(s/n) − 1 cal / val [%] "
+             "| resolution cal / val [%] | chance cal / val | effect cal / val | gain [%] | agree |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    rows = []
+    for f in sorted(out.glob("t-*.json")):
+        d = json.loads(f.read_text())
+        for r in d["rows"]:
+            if r["cause"] == "corrugation" and not r.get("failed") and "sleeper_spacing_m" in r:
+                rows.append((d, r))
+    for d, r in sorted(rows, key=lambda t: ("corrugation" not in t[0]["causes"], t[0]["id"])):
+        s = r["sleeper_spacing_m"]
+        la, lb = r["parameters"]["wavelength_m"], r["validation_fit_parameters"]["wavelength_m"]
+        ha = harmonic_offset(la, s, r["speeds_m_s"][0], r["durations_s"][0])
+        hb = harmonic_offset(lb, s, r["speeds_m_s"][1], r["durations_s"][1])
+        lines.append(f"| {d['id']} | {int('corrugation' in d['causes'])} | {s:.3g} | {r['speeds_m_s'][0]:.2f} / {r['speeds_m_s'][1]:.2f} "
+                     f"| {1e3 * la:.2f} / {1e3 * lb:.2f} | {_pitch(la)} / {_pitch(lb)} | {ha[0]} / {hb[0]} "
+                     f"| {100 * ha[1]:+.2f} / {100 * hb[1]:+.2f} | {100 * ha[2]:.2f} / {100 * hb[2]:.2f} "
+                     f"| {ha[3]:.2f} / {hb[3]:.2f} | {int(bool(r['effect_significant']))} / {int(bool(r['validation_fit_significant']))} "
+                     f"| {r['gain_pct']:.1f} | {int(bool(r['agreement']))} |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", default="t-", help="tuning case ids or prefixes, comma-separated")
     ap.add_argument("--causes", default="speed_error,corrugation,layer_damping")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--report", action="store_true", help="only print the table from what ran")
+    ap.add_argument("--no-sigma", action="store_true", help="skip the 1-σ (the slowest part; the |Δ|/σ column stays empty)")
+    ap.add_argument("--harmonics", action="store_true", help="print the corrugation fits against the sleeper-passing lines s/n")
     a = ap.parse_args(argv)
     if not a.report:
         if any(not p.strip().startswith("t-") for p in a.only.split(",") if p.strip()):
@@ -151,11 +201,13 @@ def main(argv=None) -> int:
             if f.is_file():
                 continue
             t0 = time.perf_counter()
-            rows = rows_of(generate.generate_case(case), causes)
+            rows = rows_of(generate.generate_case(case), causes, sigma=not a.no_sigma)
             f.write_text(json.dumps({"id": case.id, "causes": list(case.causes), "band": case.band,
                                      "survey": case.survey, "rows": rows}, indent=1, default=str))
             print(f"{case.id}: {time.perf_counter() - t0:.0f} s", flush=True)
     print(report(a.out))
+    if a.harmonics:
+        print(harmonics_report(a.out))
     return 0
 
 
