@@ -12,7 +12,9 @@ reported speed):
 
 * the measured line's prominence: its level (the largest bin within ±1.5 bins of f_n) over
   the median level of the bins within ±10 % of f_n outside ±3 bins (the local background) [dB];
-* the model's line level minus the measured one [dB] (negative: the model under-predicts it).
+* the model's line level minus the measured one [dB] (negative: the model under-predicts it);
+* the null of the prominence: the same measure halfway between two harmonics, (n + ½)·v/s
+  (a bin of noise is the largest of ~3 bins over the median: ~+4 dB on average).
 
 And, where ``--lams`` gives wavelengths (or a claim_repeat output folder holds the corrugation
 fits, ``--rep``), the same prominence at each fit's v/λ: whether a spurious corrugation fit sits
@@ -73,8 +75,11 @@ def lines_of(ctx, lams=()):
             lb, _ = _line(f, Pb, fn)
             if lm is None:
                 continue
+            # the null: the same measure halfway between two harmonics, (n + ½)·v/s
+            lh, bh = _line(f, Pm, (n + 0.5) * v / s)
             rows.append({"n": n, "f_hz": fn, "prominence_db": 10 * np.log10(lm / bm),
-                         "model_minus_meas_db": 10 * np.log10(max(lb, 1e-300) / lm)})
+                         "model_minus_meas_db": 10 * np.log10(max(lb, 1e-300) / lm),
+                         "prominence_between_db": None if lh is None else 10 * np.log10(lh / bh)})
         at = []
         for lam in lams:
             fc = v / lam
@@ -98,9 +103,15 @@ def _fmt(xs):
     return " ".join(f"{x:+.0f}" for x in xs) if xs else "–"
 
 
-def report(out: Path) -> str:
-    lines = ["| case | set | ch | v [m/s] | harmonics n in band | measured prominence [dB] per n | model − measured [dB] per n | at the corrugation fit: f [Hz], prominence [dB] |",
-             "|---|---|---|---|---|---|---|---|"]
+def _med(xs):
+    xs = [x for x in xs if x is not None]
+    return f"{np.median(xs):+.1f}" if xs else "–"
+
+
+def report(out: Path, summary: bool = False) -> str:
+    lines = ["| case | set | ch | v [m/s] | harmonics n in band | measured prominence [dB] per n | model − measured [dB] per n "
+             "| median prominence at n / at n + ½ [dB] | median model − measured [dB] | at the corrugation fit: f [Hz], prominence [dB] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for fp in sorted(out.glob("t-*.json")):
         d = json.loads(fp.read_text())
         for setname in ("calibration", "validation"):
@@ -109,7 +120,9 @@ def report(out: Path) -> str:
                 ns = [x["n"] for x in h]
                 at = "; ".join(f"{a['f_hz']:.1f} Hz ({1e3 * a['wavelength_m']:.1f} mm): {a['prominence_db']:+.1f}" for a in rec["at_fits"]) or "–"
                 lines.append(f"| {d['id']} | {setname[:3]} | {rec['location']} | {rec['speed_m_s']:.2f} | {ns[0] if ns else '–'}–{ns[-1] if ns else '–'} "
-                             f"| {_fmt([x['prominence_db'] for x in h])} | {_fmt([x['model_minus_meas_db'] for x in h])} | {at} |")
+                             f"| {_fmt([x['prominence_db'] for x in h])} | {_fmt([x['model_minus_meas_db'] for x in h])} "
+                             f"| {_med([x['prominence_db'] for x in h])} / {_med([x.get('prominence_between_db') for x in h])} "
+                             f"| {_med([x['model_minus_meas_db'] for x in h])} | {at} |")
     return "\n".join(lines)
 
 
