@@ -14,7 +14,7 @@ reported speed):
   the median level of the bins within ±10 % of f_n outside ±3 bins (the local background) [dB];
 * the model's line level minus the measured one [dB] (negative: the model under-predicts it);
 * the null of the prominence: the same measure halfway between two harmonics, (n + ½)·v/s
-  (a bin of noise is the largest of ~3 bins over the median: ~+4 dB on average).
+  (on Gaussian white noise the measure has median +2.7 dB, above +10 dB in 0.3 % of windows).
 
 And, where ``--lams`` gives wavelengths (or a claim_repeat output folder holds the corrugation
 fits, ``--rep``), the same prominence at each fit's v/λ: whether a spurious corrugation fit sits
