@@ -22,6 +22,17 @@ CORRUGATION_MAX_M = 0.3
 #: Smallest relative wavelength difference two independent corrugation fits can resolve [-]:
 #: the half-width of the fit's fine scan on the time record (_refine_corrugation).
 CORRUGATION_SCAN_REL = 0.005
+#: Half-width of the time-record scan around the band-level wavelength [-]: half a 1/6-octave
+#: band (2^(1/12) − 1 = 5.9 %), within which the band levels cannot place a line.
+CORRUGATION_REFINE_HALF = 0.06
+#: The time-record scan's step as a fraction of the record's Rayleigh resolution 1/(f_c·T) [-].
+#: Half of it (2026-12-18, helper i10r, world 2 TUNING case t-corrugation-1, validation
+#: passage, 20.38 m/s, T = 3.22 s, 1/(f_c·T) = 0.10 %): the time residual's valleys there are
+#: 0.1–0.3 % wide (local minima 0.30 % apart at 65.14 / 65.44 mm), and the former 0.5 % step
+#: picked the valley at 65.44 mm (311.4 Hz, no line in the data) over the one at 67.96 mm
+#: (299.9 Hz, the truth's 68.03 mm), which a 0.09 % scan finds deeper (1.00808e6 against
+#: 1.00815e6).
+CORRUGATION_REFINE_STEP_RAYLEIGH = 0.5
 #: Not widened (world 2 TUNING cases, round 0, benchmarks/claim_repeat.py, 2026-12-18, helper
 #: i10c): the two passages' wavelengths differ by 0.16 / 5.27 / 1.13 % where a corrugation is
 #: (t-corrugation-0/1/2; 1.3 / 22.8 / 42.7 times their combined 1-σ, which is not their error)
@@ -137,17 +148,31 @@ def _corr_lstsq(ctx, base, lam, a):
 
 def _refine_corrugation(ctx, base, lam0, a0):
     """Wavelength [m], amplitude [m], phase [rad] refined on the time record."""
-    # coarse (0.5 % steps over ±6 %) then fine (0.05 % over ±0.5 %): the same resolution as a
-    # 0.1 % grid at 46 instead of 121 pairs of model runs
-    lams = lam0 * (1 + np.linspace(-0.06, 0.06, 25))
+    lams = lam0 * (1 + refine_offsets(ctx.speed / lam0, (ctx.i1 - ctx.i0) / float(ctx.recs[0].fs)))
     vals = [_corr_lstsq(ctx, base, l, a0) for l in lams]
     i = int(np.argmin([v[0] for v in vals]))
-    lams2 = lams[i] * (1 + np.linspace(-0.005, 0.005, 21))
+    step = float(lams[1] / lams[0] - 1) if len(lams) > 1 else CORRUGATION_SCAN_REL
+    lams2 = lams[i] * (1 + np.linspace(-step, step, 21))
     vals2 = [_corr_lstsq(ctx, base, l, a0) for l in lams2]
     j = int(np.argmin([v[0] for v in vals2]))
     lam, (_, a_ls, ph) = (float(lams2[j]), vals2[j]) if vals2[j][0] <= vals[i][0] else (float(lams[i]), vals[i])
     a = energy_matched_amplitude(ctx, base, lambda x: Extension(corrugation=((lam, x, ph),)), a_ls)
     return lam, a, ph
+
+
+def refine_offsets(fc_hz: float, duration_s: float) -> np.ndarray:
+    """Relative wavelength offsets of the time-record scan around the band-level fit.
+
+    Over ±CORRUGATION_REFINE_HALF (half a 1/6-octave band: the band levels place the line
+    within its band), in steps of at most half the record's Rayleigh resolution 1/(f_c·T) and
+    at most CORRUGATION_SCAN_REL: the residual's valley of a line at f_c is about 1/(f_c·T)
+    wide, and a coarser step samples each valley at an arbitrary offset from its floor, so the
+    scan picks among nearly equal valleys by where the grid happens to fall, not by depth."""
+    step = CORRUGATION_SCAN_REL
+    if fc_hz > 0 and duration_s > 0:
+        step = min(step, CORRUGATION_REFINE_STEP_RAYLEIGH / (fc_hz * duration_s))
+    n = int(math.ceil(CORRUGATION_REFINE_HALF / step))
+    return step * np.arange(-n, n + 1)
 
 
 def _fit_phase(ctx, base, lam, a):
