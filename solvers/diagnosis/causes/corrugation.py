@@ -20,7 +20,9 @@ from solvers.diagnosis.model import Extension
 #: Longest corrugation wavelength fitted [m] (long-pitch corrugation, Grassie & Kalousek 1993).
 CORRUGATION_MAX_M = 0.3
 #: Smallest relative wavelength difference two independent corrugation fits can resolve [-]:
-#: the half-width of the fit's fine scan on the time record (_refine_corrugation).
+#: the half-width of the fit's fine scan on the time record (_refine_corrugation) at its
+#: coarsest (since 2026-12-18 the scan steps at half the record's resolution, never coarser;
+#: the agreement's floor is kept at this value).
 CORRUGATION_SCAN_REL = 0.005
 #: Half-width of the time-record scan around the band-level wavelength [-]: half a 1/6-octave
 #: band (2^(1/12) − 1 = 5.9 %), within which the band levels cannot place a line.
@@ -104,8 +106,8 @@ class Corrugation(Cause):
         """The same wavelength within max(2/(f_c·T), CORRUGATION_SCAN_REL): a record of T
         seconds resolves the passing frequency f_c = v/λ to 1/T (Rayleigh), i.e. λ to
         1/(f_c·T) relative, per fit — two fits to twice that; and not finer than the half-width
-        of the fit's fine scan (_refine_corrugation: ±0.5 % around the coarse scan's best;
-        a fit in another coarse valley differs by more)."""
+        of the fit's fine scan at its coarsest (_refine_corrugation: at most ±0.5 % around
+        the coarse scan's best; a fit in another coarse valley differs by more)."""
         la, lb = a.parameters["wavelength_m"], b.parameters["wavelength_m"]
         fc = 0.5 * (a.parameters["frequency_at_speed_hz"] + b.parameters["frequency_at_speed_hz"])
         tol = CORRUGATION_SCAN_REL
