@@ -151,6 +151,8 @@ def print_diagnosis(d, warns=(), n_findings: int = 6) -> None:
                  f"claimed on {row.claim_basis}" if row.claimed and row.claim_basis else f"claimed={row.claimed}")
         if row.agreement is not None and not row.failed:
             state += f", two fits {'agree' if row.agreement else 'disagree'}"
+        if row.bound_test.startswith("not claimed"):
+            state += ", refused: a key parameter at its search bound"
         gain = "–" if row.gain_pct is None else f"{row.gain_pct:.1f}"
         params = ", ".join(f"{p.name} = {p.value:.4g}" if isinstance(p.value, float) else f"{p.name} = {p.value}"
                            for p in row.parameter_table)

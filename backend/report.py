@@ -177,6 +177,7 @@ def _diagnosis_html(d: DiagnosisReport) -> str:
     rows = []
     for f in d.findings:
         why = ("fit failed: " + f.failure) if f.failed else ("claimed" if f.claimed else
+               f.bound_test if f.bound_test.startswith("not claimed") else
                (f"gain below {f.min_gain_pct:g} %" if f.gain_pct is not None and f.gain_pct < f.min_gain_pct
                 else ("effect too small" + (f" (needs {f.effect_test})" if f.effect_test else "") if not f.effect_significant else "not claimed")))
         rows.append({"rank": f.rank if f.rank is not None else "–", "cause": f.cause, "misfit": f"{f.metric} [{MISFIT_UNITS[f.metric]}]",

@@ -110,6 +110,8 @@ class Finding(_ReportModel):
     agreement_seconds: Optional[float] = Field(None, ge=0, description="Wall time of the validation evidence, fit and agreement test; null when not tested [s]")
     effect_significant: bool = Field(..., description="True when the fitted effect exceeds the cause's effect threshold against the nominal [-]")
     effect_test: str = Field("", description="The cause's effect test in words [-]")
+    at_search_bound: dict[str, dict[str, Any]] = Field(default_factory=dict, description="Key parameters fitted at a bound of the range searched (within the cause's stated resolution, or the 1-sigma where wider: Cause.search_bounds, core.bound_test), name → {value, bound, side, search_range, tolerance, log, resolution_note}; a claim with any is refused; empty when none [unit of each name]")
+    bound_test: str = Field("", description="Why a key parameter at its search bound refuses the claim, in words ('not claimed …' where it refused one); empty when no key parameter lies at a bound [-]")
     gain_pct: Optional[float] = Field(..., description="Validated gain on the primary misfit, 100·(1 − after/before) on the validation data; null when the fit failed [%]")
     other_gain_pct: Optional[float] = Field(None, description="Validated gain on the other view of the data (spectrum for time/envelope/impact causes, time for spectral ones) [%]")
     calibration_gain_pct: Optional[float] = Field(None, description="Gain on the primary misfit on the calibration data the fit saw [%]")

@@ -115,6 +115,36 @@ AGREEMENT_MIN_GAIN_FRACTION = 0.5
 AGREEMENT_MIN_GAIN_PCT = 0.0
 
 
+def bound_test(cause: str, fit: Fit, ctx: Ctx, sigma: dict | None = None) -> tuple[dict, str]:
+    """({key parameter: {value, bound, side, tolerance, resolution_note}} for those at a bound of
+    their search, the reason in words or ""): the fit on ``ctx`` against the ranges its cause
+    states (:meth:`Cause.search_bounds`). A parameter lies at a bound when it is within
+    max(its stated resolution, its 1-σ in ``sigma`` where given) of it
+    (:meth:`SearchBound.at`); the resolution is the one of the cause's agreement test (two
+    values closer than it are one value at the cause's resolution), so a value that close
+    cannot be told from the bound value. Such a fit is no evidence of the parameter: the
+    optimum lies outside the range searched, or the extension soaks up another effect."""
+    sigma = sigma or {}
+    hits, words = {}, []
+    for k, sb in get(cause).search_bounds(fit, ctx).items():
+        x = fit.parameters.get(k)
+        if not isinstance(x, (int, float)):
+            continue
+        a = sb.at(float(x), float(sigma.get(k, 0.0) or 0.0))
+        if a is None:
+            continue
+        side, b, tol = a
+        hits[k] = {"value": float(x), "bound": float(b), "side": side, "search_range": [sb.lo, sb.hi],
+                   "tolerance": (math.exp(tol) if sb.log else tol), "log": sb.log, "resolution_note": sb.why}
+        within = (f"within a factor {math.exp(tol):.3g}" if sb.log else f"within {tol:.3g}")
+        words.append(f"{k} fitted at {x:.4g}, {within} of the {side} search bound {b:.4g} "
+                     f"(range {sb.lo:.4g}–{sb.hi:.4g}; resolution: {sb.why})")
+    if not words:
+        return {}, ""
+    return hits, ("; ".join(words) + ": the optimum lies outside the range searched, or the extension "
+                  "soaks up another effect; a fit at its search bound is no evidence of its value")
+
+
 def _validation_evidence(cal: Ctx, val: Ctx, base_val: Extension) -> dict:
     """The evidence of the validation data over its model (what the cause's fit on it reads):
     :func:`evidence` with the data sets' roles swapped. Cached on the record per window and
@@ -297,12 +327,23 @@ def _evaluate_fit(cause, cal, val, base, ev, opt, base_val=None) -> dict:
     # an uncertainty that cannot be computed leaves the claim standing, with the reason (it used
     # to fail the whole candidate: a claimed speed error lost on a length mismatch, h-speed_error-3)
     u, no_u = {}, ""
-    if row["claimed"]:
+    # no claim from a fit at its search bound, on any basis (bound_test): at the stated
+    # resolution first, then, for a claim that stands, at its 1-σ where that is wider
+    hits, why_b = bound_test(cause, fit, cal)
+    refused = bool(row["claimed"] and hits)
+    if row["claimed"] and not hits:
         try:
             u = parameter_uncertainty(fit, cal, base)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             log.warning("diagnosis candidate %s: no uncertainty: %s", cause, exc)
             no_u = f"No uncertainty estimate: {exc}."
+        hits, why_b = bound_test(cause, fit, cal, u)
+        refused = bool(hits)
+    if refused:
+        why_b = f"not claimed (on its {row['claim_basis']} basis it would have been): " + why_b
+        row["claimed"], row["claim_basis"] = False, None
+    row["at_search_bound"] = hits
+    row["bound_test"] = why_b
     row["uncertainty_statistical"] = u
     row["uncertainty"] = {k: s for k, s in u.items() if k not in BIAS_DOMINATED.get(cause, ())}
     if u:

@@ -9,7 +9,8 @@ uncertainty (:meth:`Cause.param_space`), the parameters whose statistical spread
 error (:attr:`Cause.bias_dominated`) and how a finding is written into a scenario
 (:meth:`Cause.scenario_changes`), and the agreement test of two independent fits of the cause
 (:meth:`Cause.agree`, with :attr:`Cause.agreement_claims` saying whether agreement may be a
-claim basis). The orchestrator (:mod:`solvers.diagnosis.core`) knows
+claim basis), and the range each key parameter was searched over (:meth:`Cause.search_bounds`:
+core refuses a claim whose key parameter lies at a bound). The orchestrator (:mod:`solvers.diagnosis.core`) knows
 causes only through this interface and the registry (:data:`solvers.diagnosis.causes.REGISTRY`).
 
 To add a cause: a module with a :class:`Cause` subclass, registered in ``causes/__init__.py``,
@@ -60,6 +61,43 @@ class Resolution:
 #: the bands it straddles, so two fits of one feature land within half a band of each other;
 #: two features a band apart or more are different features.
 HALF_BAND = 2 ** (1 / 12)
+
+
+@dataclass(frozen=True)
+class SearchBound:
+    """The range one key parameter of a fit was searched over, and the resolution within which
+    a fitted value counts as lying at a bound of it (core: a claim whose key parameter lies at a
+    bound is refused, ``core.bound_test``).
+
+    ``resolution`` is the cause's own stated resolution of that parameter, the tolerance its
+    :meth:`Cause.agree` uses ("two values closer than it are one value at the cause's
+    resolution"): a ratio (> 1) where ``log``, else an absolute distance in the parameter's
+    unit. A value that close to the bound cannot be told from the bound value, and a fit that
+    reaches the edge of its range says the optimum may lie beyond it (or the extension is
+    soaking up another effect): it is no evidence of the parameter's value."""
+
+    lo: float
+    hi: float
+    resolution: float
+    log: bool = True
+    why: str = ""                  # where the resolution comes from, in words
+
+    def at(self, x: float, sigma: float = 0.0) -> tuple[str, float, float] | None:
+        """(``"lower"``/``"upper"``, the bound, the tolerance used) when ``x`` lies within
+        max(resolution, ``sigma``) of a bound (or beyond it), else None. ``sigma``: the value's
+        1-σ where known (a value whose 1-σ reaches the bound is not placed inside the range
+        by the data either)."""
+        if not (math.isfinite(x) and (x > 0 or not self.log)):
+            return None
+        if self.log:
+            tol = max(math.log(self.resolution), (sigma / x) if sigma and sigma > 0 else 0.0)
+            d_lo, d_hi = math.log(x / self.lo), math.log(self.hi / x)
+        else:
+            tol = max(self.resolution, sigma if sigma and sigma > 0 else 0.0)
+            d_lo, d_hi = x - self.lo, self.hi - x
+        if min(d_lo, d_hi) > tol:
+            return None
+        return ("lower", self.lo, tol) if d_lo <= d_hi else ("upper", self.hi, tol)
 
 
 def ratio_agree(a: float, b: float, tol: float, what: str) -> tuple[bool, str]:
@@ -160,6 +198,13 @@ class Cause:
         its own; the default refuses (no agreement test declared)."""
         return False, "no agreement test declared for this cause"
 
+    def search_bounds(self, fit: Fit, ctx: Ctx) -> dict[str, SearchBound]:
+        """{reported key parameter: :class:`SearchBound`}: the range the fit on ``ctx`` searched
+        each key parameter over, with the resolution of :meth:`agree`. Core refuses a claim
+        whose key parameter lies within it of a bound (``core.bound_test``). Default: none
+        stated (no bound test)."""
+        return {}
+
     def scenario_changes(self, nominal, P: dict, channel: str | None = None) -> tuple[dict, list[str]]:
         """(changes for solvers.config.with_changes, notes for the description); ``channel``:
         the finding's channel location, for a cause that acts on one channel (Fit.channel)."""
@@ -218,6 +263,12 @@ class FactorCause(Cause):
         half a 1/6-octave band, HALF_BAND; damping 1.3: the resonance peak's level, ∝ 1/ζ,
         by 2.3 dB)."""
         return ratio_agree(a.parameters[self.param], b.parameters[self.param], self.effect, self.param)
+
+    def search_bounds(self, fit: Fit, ctx: Ctx) -> dict[str, SearchBound]:
+        """The factor over ``bounds`` (searched in log), at the resolution of :meth:`agree`
+        (``effect``: a factor within it of a bound is one value with the bound)."""
+        return {self.param: SearchBound(self.bounds[0], self.bounds[1], self.effect, True,
+                                        f"the factor's resolution, its effect threshold {self.effect:g}")}
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         """(log factor, log unsprung factor): the mass is fitted with the factor, so the

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from scipy import optimize
 
-from solvers.diagnosis.causes.base import Cause, Fit, Resolution, energy_matched_amplitude, inside
+from solvers.diagnosis.causes.base import Cause, Fit, Resolution, SearchBound, energy_matched_amplitude, inside
 from solvers.diagnosis.context import Ctx, misfit, misfit_vectors, sosfiltfilt
 from solvers.diagnosis.model import Extension
 
@@ -30,6 +30,15 @@ CORRUGATION_SCAN_REL = 0.005
 #: admits t-combined-0, one admitting t-corrugation-1 admits four more. Their validated gains
 #: (2.2 and 4.9 %) sit among the absent ones' (up to 2.3 %, t-speed_error-2). No tolerance and
 #: no gain floor separates them with a margin on these data.
+
+
+def wavelength_search(ctx: Ctx) -> tuple[float, float]:
+    """[lo, hi] of the wavelengths searched [m]: those whose passing frequency lies in the
+    compared band at this speed, within the range rail corrugation has (short-pitch 25–80 mm,
+    long-pitch 100–300 mm; Grassie & Kalousek 1993)."""
+    f_lo, f_hi = ctx.recs[0].bands[0][0], ctx.recs[0].bands[1][-1]
+    lam_lo = max(ctx.speed / f_hi, 0.01)
+    return lam_lo, max(min(ctx.speed / f_lo, CORRUGATION_MAX_M), 1.5 * lam_lo)
 
 
 class Corrugation(Cause):
@@ -52,12 +61,7 @@ class Corrugation(Cause):
         cause = self.name
         f0 = ev["corrugation"]["peak_frequency_hz"][0]
         fun = lambda z: misfit_vectors(ctx, base.merged(Extension(corrugation=((z[0], math.exp(z[1]), 0.0),))), kind)  # noqa: E731
-        f_lo, f_hi = ctx.recs[0].bands[0][0], ctx.recs[0].bands[1][-1]
-        # wavelengths whose passing frequency lies in the compared band (at this speed), within
-        # the range rail corrugation has (short-pitch 25–80 mm, long-pitch 100–300 mm; Grassie
-        # & Kalousek 1993)
-        lam_lo = max(ctx.speed / f_hi, 0.01)
-        lam_hi = max(min(ctx.speed / f_lo, CORRUGATION_MAX_M), 1.5 * lam_lo)
+        lam_lo, lam_hi = wavelength_search(ctx)
         lo = np.array([lam_lo, math.log(1e-7)])
         hi = np.array([lam_hi, math.log(3e-4)])
         grid = [(J(Extension(corrugation=((ctx.speed / ff, a0, 0.0),))), ctx.speed / ff, a0)
@@ -103,6 +107,14 @@ class Corrugation(Cause):
         d = abs(la - lb) / (0.5 * (la + lb))
         return (d <= tol, f"wavelengths {la * 1e3:.2f} and {lb * 1e3:.2f} mm, {100 * d:.2f} % apart "
                           f"({'<=' if d <= tol else '>'} {100 * tol:.2f} %)")
+
+    def search_bounds(self, fit: Fit, ctx: Ctx) -> dict[str, SearchBound]:
+        """The wavelength over wavelength_search (ratio resolution 1 + the agreement's
+        tolerance for one record, max(2/(f_c·T), CORRUGATION_SCAN_REL): :meth:`agree`)."""
+        lo, hi = wavelength_search(ctx)
+        fc, T = fit.parameters["frequency_at_speed_hz"], (ctx.i1 - ctx.i0) / float(ctx.recs[0].fs)
+        tol = max(2.0 / (fc * T), CORRUGATION_SCAN_REL) if fc > 0 and T > 0 else CORRUGATION_SCAN_REL
+        return {"wavelength_m": SearchBound(lo, hi, 1.0 + tol, True, "the wavelength's resolution max(2/(f_c T), 0.5 %)")}
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         e = fit.ext

@@ -31,7 +31,7 @@ import math
 import numpy as np
 from scipy import signal
 
-from solvers.diagnosis.causes.base import Cause, Fit, Resolution
+from solvers.diagnosis.causes.base import Cause, Fit, Resolution, SearchBound
 from solvers.diagnosis.search import minimize_scalar
 
 #: Largest ratio of two gaps fitted on independent data that counts as the same void [-]: half
@@ -39,6 +39,8 @@ from solvers.diagnosis.search import minimize_scalar
 #: the gap misfit is many-valued, so the grid picks the valley and the bounded search refines
 #: it): two fits in one valley lie within half a step, 1.44^(1/2) = 1.20.
 GAP_RATIO = 80 ** (1 / 24)
+#: Range of gaps searched [m] (13 log points, then Brent; the closure's gap is used only inside it).
+GAP_SEARCH = (5e-5, 4e-3)
 
 #: Load contrast windows [m]: "loaded" while an axle is within LOADED_M of the sensor sleeper
 #: (the voided seat's influence line is near its peak there, so a gap of 0.3–0.7 of the voided
@@ -279,7 +281,7 @@ class HangingSleeper(Cause):
         J = lambda e: misfit(ctx, base.merged(e), kind)  # noqa: E731
         cause = self.name
         g0 = ((ev or {}).get(cause) or {}).get("closure_gap_m")
-        if g0 is not None and 5e-5 < g0 < 4e-3:
+        if g0 is not None and GAP_SEARCH[0] < g0 < GAP_SEARCH[1]:
             # the transfer's closure places the gap (closure_gap); the band levels are flat or
             # many-valued in the gap where the survey does not resolve the rail (the model's
             # random-roughness response has no void): on world 2's tuning voids a search of one
@@ -287,7 +289,7 @@ class HangingSleeper(Cause):
             # 0.50, the closure 0.62) and is not made
             x = math.log(g0)
         else:
-            x, _ = minimize_scalar(lambda lg: J(Extension(hanging=(0, math.exp(lg), 1.0))), math.log(5e-5), math.log(4e-3), 13)
+            x, _ = minimize_scalar(lambda lg: J(Extension(hanging=(0, math.exp(lg), 1.0))), math.log(GAP_SEARCH[0]), math.log(GAP_SEARCH[1]), 13)
         g = math.exp(x)
         return Fit(cause, Extension(hanging=(0, g, 1.0)), {"sleeper": 0, "gap_m": g})
 
@@ -336,6 +338,10 @@ class HangingSleeper(Cause):
         r = max(ga / gb, gb / ga)
         return r <= GAP_RATIO, (f"sleeper {sa}; gaps {ga * 1e3:.3f} and {gb * 1e3:.3f} mm, ratio {r:.3f} "
                                 f"({'<=' if r <= GAP_RATIO else '>'} {GAP_RATIO:.2f})")
+
+    def search_bounds(self, fit: Fit, ctx: Ctx) -> dict[str, SearchBound]:
+        """The gap over GAP_SEARCH (log), at GAP_RATIO (half the grid's step, :meth:`agree`)."""
+        return {"gap_m": SearchBound(GAP_SEARCH[0], GAP_SEARCH[1], GAP_RATIO, True, f"half the gap grid's step, {GAP_RATIO:.2f} (GAP_RATIO)")}
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         P = fit.parameters

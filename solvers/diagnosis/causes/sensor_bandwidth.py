@@ -10,10 +10,22 @@ import math
 
 import numpy as np
 
-from solvers.diagnosis.causes.base import HALF_BAND, Cause, Fit, Resolution
+from solvers.diagnosis.causes.base import HALF_BAND, Cause, Fit, Resolution, SearchBound
 from solvers.diagnosis.search import minimize_scalar
 from solvers.diagnosis.context import Ctx, misfit
 from solvers.diagnosis.model import Extension
+
+
+#: Highest corner searched [Hz].
+SENSOR_FC_MAX = 2000.0
+
+
+def corner_search_low(bands) -> float:
+    """Lowest corner searched [Hz]: twice the lowest compared frequency, at least 40 Hz (a
+    chain that cut the band's bottom octave would have been noticed, and a corner there trades
+    against the roughness's slope). With the bands from 30 Hz (context: max(f_min, 30)) it is
+    60 Hz."""
+    return max(40.0, 2.0 * bands[0][0])
 
 
 class SensorBandwidth(Cause):
@@ -43,11 +55,9 @@ class SensorBandwidth(Cause):
         cause = self.name
         best = None
         for order in (1, 2, 3, 4):
-            # corners from twice the lowest compared frequency: a chain that cut the band's
-            # bottom octave would have been noticed (and a corner there trades against the
-            # roughness's slope)
-            lo_fc = max(40.0, 2.0 * ctx.recs[0].bands[0][0])
-            x, val = minimize_scalar(lambda lf: J(Extension(sensor_fc=math.exp(lf), sensor_order=order)), math.log(lo_fc), math.log(2000.0))
+            # corners from twice the lowest compared frequency (corner_search_low)
+            lo_fc = corner_search_low(ctx.recs[0].bands)
+            x, val = minimize_scalar(lambda lf: J(Extension(sensor_fc=math.exp(lf), sensor_order=order)), math.log(lo_fc), math.log(SENSOR_FC_MAX))
             if best is None or val < best[2]:
                 best = (order, math.exp(x), val)
         return Fit(cause, Extension(sensor_fc=best[1], sensor_order=best[0]), {"corner_frequency_hz": best[1], "order": best[0]})
@@ -65,6 +75,12 @@ class SensorBandwidth(Cause):
         r = max(fa / fb, fb / fa)
         return r <= HALF_BAND, (f"corners {fa:.1f} and {fb:.1f} Hz, ratio {r:.3f} "
                                 f"({'<=' if r <= HALF_BAND else '>'} {HALF_BAND:.3f}, half a 1/6-octave band)")
+
+    def search_bounds(self, fit: Fit, ctx: Ctx) -> dict[str, SearchBound]:
+        """The corner over [corner_search_low, SENSOR_FC_MAX] (searched in log), at half a
+        1/6-octave band (HALF_BAND, the resolution of :meth:`agree`)."""
+        return {"corner_frequency_hz": SearchBound(corner_search_low(ctx.recs[0].bands), SENSOR_FC_MAX, HALF_BAND, True,
+                                                   "half a 1/6-octave band (HALF_BAND)")}
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         P = fit.parameters

@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from solvers.diagnosis.causes.base import Cause, Fit, Resolution
+from solvers.diagnosis.causes.base import Cause, Fit, Resolution, SearchBound
 from solvers.diagnosis.search import minimize_scalar
 from solvers.diagnosis.context import WAVEFORM_KNOWN_RMSD, Ctx, envelope, envelope_terms, misfit, sosfiltfilt
 from solvers.diagnosis.model import Extension
@@ -20,6 +20,8 @@ from solvers.diagnosis.model import Extension
 #: [-]: the repeatability of the envelope fit (world 1: 1.7 % bias, well under 1 % scatter
 #: between passages); two factors closer than that are one value at its resolution.
 SPEED_FACTOR_TOL = 0.01
+#: Range of speed factors the envelope fit searches [-] (19 points, then Brent).
+SPEED_SEARCH = (0.8, 1.25)
 #: Smallest speed error the diagnosis tells from none, |factor − 1| [-]. The axle passage
 #: pattern the factor is fitted on is the STATED vehicle's, and a fleet's cars differ from the
 #: stated geometry by a few per cent (world 2's car types: wheelbases 2.45 and 2.6 m, bogie
@@ -77,7 +79,7 @@ class SpeedError(Cause):
         cause = self.name
         # the axles' passage pattern in the power envelope (spacing / speed), with the first-
         # axle time re-aligned at each trial speed unless a wheel detector measured it
-        x, _ = minimize_scalar(lambda fc: J(Extension(speed=ctx.speed * fc)), 0.8, 1.25, 19)
+        x, _ = minimize_scalar(lambda fc: J(Extension(speed=ctx.speed * fc)), SPEED_SEARCH[0], SPEED_SEARCH[1], 19)
         # where the model predicts the waveform (a fine survey), the waveform pins the speed
         # far better than the envelope (whose shape the surrogate gets only roughly: 1.7 %
         # bias in world 1): refine within ±3 % of the envelope's estimate
@@ -105,6 +107,13 @@ class SpeedError(Cause):
         ok = side and abs(fa - fb) <= SPEED_FACTOR_TOL
         return ok, (f"speed factors {fa:.4f} and {fb:.4f}" + ("" if side else ", on either side of 1")
                     + f", {abs(fa - fb):.4f} apart ({'<=' if abs(fa - fb) <= SPEED_FACTOR_TOL else '>'} {SPEED_FACTOR_TOL})")
+
+    def search_bounds(self, fit: Fit, ctx: Ctx) -> dict[str, SearchBound]:
+        """The envelope fit's SPEED_SEARCH, at the agreement tolerance SPEED_FACTOR_TOL (the
+        envelope fit's repeatability); the waveform refinement searches ±3 % around the
+        envelope's estimate, so a refined factor can pass the bound: it counts as at it."""
+        return {"speed_factor": SearchBound(SPEED_SEARCH[0], SPEED_SEARCH[1], SPEED_FACTOR_TOL, False,
+                                            f"the envelope fit's repeatability {SPEED_FACTOR_TOL:g} (SPEED_FACTOR_TOL)")}
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         P = fit.parameters

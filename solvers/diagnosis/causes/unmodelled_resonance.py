@@ -19,7 +19,7 @@ import math
 import numpy as np
 from scipy import optimize
 
-from solvers.diagnosis.causes.base import HALF_BAND, Cause, Fit, Resolution, inside
+from solvers.diagnosis.causes.base import HALF_BAND, Cause, Fit, Resolution, SearchBound, inside
 from solvers.diagnosis.context import Ctx, channel_pair, misfit, misfit_vectors
 from solvers.diagnosis.model import Extension
 
@@ -149,6 +149,12 @@ class UnmodelledResonance(Cause):
         r = max(fa / fb, fb / fa)
         return r <= HALF_BAND, (f"frequencies {fa:.1f} and {fb:.1f} Hz, ratio {r:.3f} "
                                 f"({'<=' if r <= HALF_BAND else '>'} {HALF_BAND:.3f}, half a 1/6-octave band)")
+
+    def search_bounds(self, fit: Fit, ctx: Ctx) -> dict[str, SearchBound]:
+        """The frequency over resonance_search_band (searched in log), at half a 1/6-octave
+        band (HALF_BAND, the resolution of :meth:`agree`)."""
+        lo, hi = resonance_search_band(ctx.recs[0].bands)
+        return {"frequency_hz": SearchBound(lo, hi, HALF_BAND, True, "half a 1/6-octave band (HALF_BAND)")}
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         P = fit.parameters

@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 from scipy import optimize
 
-from solvers.diagnosis.causes.base import Cause, Fit, Resolution
+from solvers.diagnosis.causes.base import Cause, Fit, Resolution, SearchBound
 
 #: Largest ratio of two flat lengths fitted on independent data that counts as the same flat
 #: [-]. The length is set by the impacts' level (the impact velocity, ∝ L·v/R, makes the
@@ -24,6 +24,8 @@ from solvers.diagnosis.causes.base import Cause, Fit, Resolution
 #: above 150 Hz has ~7 degrees of freedom (context.impulses), a 1-σ of 4.34·√(2/7) = 2.3 dB in
 #: power, i.e. 10^(2.3/20) = 1.30 in amplitude and so in length.
 FLAT_LENGTH_RATIO = 1.30
+#: Range of flat lengths searched [m] (least squares from the 45 mm start).
+FLAT_LENGTH_SEARCH = (0.005, 0.15)
 from solvers.diagnosis.context import Ctx, impulses, misfit, misfit_vectors
 from solvers.diagnosis.model import Extension
 
@@ -90,6 +92,14 @@ class WheelFlat(Cause):
                 f"same axle {int(ka)}; lengths {La * 1e3:.1f} and {Lb * 1e3:.1f} mm, ratio {r:.3f} "
                 f"{'<=' if r <= FLAT_LENGTH_RATIO else '>'} {FLAT_LENGTH_RATIO:.2f}")
 
+    def search_bounds(self, fit: Fit, ctx: Ctx) -> dict[str, SearchBound]:
+        """The length over FLAT_LENGTH_SEARCH (log), at FLAT_LENGTH_RATIO (the impact level's
+        1-σ, :meth:`agree`); none where the fit found no flat (length 0)."""
+        if not fit.parameters.get("length_m", 0.0) > 0:
+            return {}
+        return {"length_m": SearchBound(FLAT_LENGTH_SEARCH[0], FLAT_LENGTH_SEARCH[1], FLAT_LENGTH_RATIO, True,
+                                        f"the impact level's 1-sigma in length, {FLAT_LENGTH_RATIO:g} (FLAT_LENGTH_RATIO)")}
+
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
         e = fit.ext
         R = ctx.recs[0].fw.p.R
@@ -152,7 +162,7 @@ def _fit_flat(ctx: Ctx, base: Extension, ev: dict) -> Fit:
                 best = (axle, length, ph1, imp)
     axle, length, ph, _ = best
     fun = lambda z: misfit_vectors(ctx, base.merged(Extension(flats=((axle, z[0], z[1]),))), "time")  # noqa: E731
-    r = optimize.least_squares(fun, [length, ph], bounds=([0.005, ph - 0.02], [0.15, ph + 0.02]), max_nfev=40, diff_step=[1e-2, 1e-4])
+    r = optimize.least_squares(fun, [length, ph], bounds=([FLAT_LENGTH_SEARCH[0], ph - 0.02], [FLAT_LENGTH_SEARCH[1], ph + 0.02]), max_nfev=40, diff_step=[1e-2, 1e-4])
     L, ph = float(r.x[0]), float(r.x[1] % C)
     return Fit("wheel_flat", Extension(flats=((axle, L, ph),)), {"axle": axle, "length_m": L, "depth_m": L ** 2 / (16 * p.R), "phase_m": ph}, nuisance="flat angular position (phase) refitted on the validation data")
 
