@@ -42,7 +42,11 @@ Protocol (docs/diagnosis.md):
    fit's parameters, its effect test passed, its primary gain is not below −MAX_WORSE_PCT and
    the other view is not made worse: the void's gain on the sleeper/rail transfer (issue 10:
    without a survey nearly all of the model is the random-roughness response, which has no
-   phase and no void, so the band levels cannot show it). Claimed
+   phase and no void, so the band levels cannot show it). On whatever basis, no claim from a
+   fit whose key parameter lies at a bound of the range it searched (:func:`bound_test`,
+   ``Cause.search_bounds``: within the cause's stated resolution of the bound — its agreement
+   tolerance — or within its 1-σ): the optimum lies outside the range, or the extension soaks
+   up another effect, and the finding says so (``bound_test``). Claimed
    causes are added greedily (up to ``max_causes``) and the search is repeated on the extended
    model. Nothing claimed → ``none``. What remains is reported as the unexplained residual.
 6. Uncertainty of a claimed finding's parameters: Gauss–Newton covariance of its misfit vector
