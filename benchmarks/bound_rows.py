@@ -23,11 +23,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.bench_diagnosis_world2 import diagnosis_input  # noqa: E402
+from benchmarks.claim_repeat import round0  # noqa: E402
 from solvers.diagnosis import core  # noqa: E402
 from solvers.diagnosis.causes import REGISTRY  # noqa: E402
-from solvers.diagnosis.context import make_contexts, misfit, split_data  # noqa: E402
-from solvers.diagnosis.evidence import evidence  # noqa: E402
+from solvers.diagnosis.context import misfit  # noqa: E402
 from solvers.diagnosis.model import Extension  # noqa: E402
 from tests.diagnosis.world2 import generate, seeds  # noqa: E402
 
@@ -35,11 +34,7 @@ CORNERS = [60.0, 63.0, 70.0, 80.0, 100.0, 125.0, 150.0, 180.0, 220.0, 270.0, 330
 
 
 def rows_of(case_dir: Path, causes, corner_scan: bool) -> dict:
-    inp = diagnosis_input(case_dir, "survey")
-    p, per = make_contexts(inp)
-    cal, val, _ = split_data(per)
-    base = Extension()
-    ev, _ = evidence(cal, val, base, per)
+    inp, cal, val, base, ev = round0(case_dir)
     rows = []
     for c in causes:
         t0 = time.perf_counter()

@@ -45,13 +45,20 @@ def _sigma(fit, ctx, base):
         return {}, f"{type(exc).__name__}: {exc}"
 
 
-def rows_of(case_dir: Path, causes: list[str], sigma: bool = True) -> list[dict]:
+def round0(case_dir: Path):
+    """(input, calibration and validation contexts, the nominal extension, round 0's evidence)
+    of a case as ``trackvib diagnose`` builds them (flag set ``survey``)."""
     inp = diagnosis_input(case_dir, "survey")
-    opt = inp.options.model_copy(update={"agreement_all_causes": True})
     p, per = make_contexts(inp)
     cal, val, _ = split_data(per)
     base = Extension()
     ev, _ = evidence(cal, val, base, per)
+    return inp, cal, val, base, ev
+
+
+def rows_of(case_dir: Path, causes: list[str], sigma: bool = True) -> list[dict]:
+    inp, cal, val, base, ev = round0(case_dir)
+    opt = inp.options.model_copy(update={"agreement_all_causes": True})
     out = []
     for c in causes:
         fits = []
