@@ -17,7 +17,8 @@ was run once, on d543089 (docs/diagnosis_world2.md, "Fourth held-out set"), so t
 figure needs a fifth set: ``y-`` (added 2026-12-18 at the start of the tenth session, before any
 helper started and before any of its cases was generated: the ``w-`` survey pattern and pairs
 with new draws, the controls' and outside effects' bands shifted), run only by the lead on the
-code to be reported. Everything else about a case
+code to be reported: it was run once, on 1f2b527 (docs/diagnosis_world2.md, "Fifth held-out
+set"), so the next honest figure needs a sixth set. Everything else about a case
 (parameters, sample rate, units, sign conventions, wheel detector, car types, site) is drawn
 from a generator seeded by the case id, so a case is reproducible from its id alone.
 
