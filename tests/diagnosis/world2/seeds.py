@@ -1,4 +1,4 @@
-"""The cases of world 2: a TUNING set (``t-``) and five HELD-OUT sets (``h-``, ``v-``, ``w-``, ``x-``, ``y-``).
+"""The cases of world 2: a TUNING set (``t-``) and six HELD-OUT sets (``h-``, ``v-``, ``w-``, ``x-``, ``y-``, ``z-``).
 
 Every case is one hidden cause (a catalogue cause of ``solvers.diagnosis.inputs.CAUSES``),
 ``none`` (a control), an outside-catalogue effect (truth: ``unexplained``) or two catalogue
@@ -18,7 +18,10 @@ figure needs a fifth set: ``y-`` (added 2026-12-18 at the start of the tenth ses
 helper started and before any of its cases was generated: the ``w-`` survey pattern and pairs
 with new draws, the controls' and outside effects' bands shifted), run only by the lead on the
 code to be reported: it was run once, on 1f2b527 (docs/diagnosis_world2.md, "Fifth held-out
-set"), so the next honest figure needs a sixth set. Everything else about a case
+set"), so the next honest figure needs a sixth set: ``z-`` (added 2026-12-18 at the start of the
+eleventh session, before any helper started and before any of its cases was generated: the
+``v-`` survey pattern, pairs mixed from both earlier patterns, new draws), run only by the lead
+on the code to be reported. Everything else about a case
 (parameters, sample rate, units, sign conventions, wheel detector, car types, site) is drawn
 from a generator seeded by the case id, so a case is reproducible from its id alone.
 
@@ -38,7 +41,7 @@ CATALOGUE = ("wheel_flat", "rail_joint", "corrugation", "unmodelled_resonance", 
 OUTSIDE = ("drift", "rattle", "loose_sensor")
 #: the sets by id prefix, with the name the benchmark's tables and the CLIs use
 SETS = {"t": "tuning", "h": "held-out", "v": "second held-out", "w": "third held-out",
-        "x": "fourth held-out", "y": "fifth held-out"}
+        "x": "fourth held-out", "y": "fifth held-out", "z": "sixth held-out"}
 BANDS = {"low": (5.0, 12.0), "mid": (12.0, 25.0), "high": (25.0, 40.0)}
 COMBINED = [("wheel_flat", "foundation_stiffness"), ("rail_joint", "sensor_bandwidth"),
             ("corrugation", "layer_damping"), ("speed_error", "unmodelled_resonance"),
@@ -91,13 +94,15 @@ def _cases() -> list[Case]:
         out.append(Case(f"t-combined-{i}", pair, ["mid", "high"][i], i == 0))
     for i, pair in enumerate(COMBINED[2:]):
         out.append(Case(f"h-combined-{i}", pair, list(BANDS)[i % 3], i % 2 == 0))
-    # the second to fifth held-out sets: their ids seed new draws of every parameter
+    # the second to sixth held-out sets: their ids seed new draws of every parameter
     _fresh(out, "v", 0, [("low", True), ("mid", False), ("high", True)], 0, 1, [0, 3, 5], 1, 1)
     # survey states the other way round from v-
     _fresh(out, "w", 1, [("low", False), ("mid", True), ("high", False)], 1, 0, [1, 2, 4], 0, 0)
     _fresh(out, "x", 0, [("low", True), ("mid", False), ("high", False)], 2, 1, [0, 3, 5], 2, 0)
     # the w- survey pattern and pairs, the controls' and outside effects' bands shifted
     _fresh(out, "y", 1, [("low", False), ("mid", True), ("high", True)], 2, 0, [1, 2, 4], 1, 1)
+    # the v- survey pattern, pairs taken from both earlier patterns, other bands
+    _fresh(out, "z", 0, [("low", False), ("mid", False), ("high", True)], 1, 1, [0, 2, 4], 0, 1)
     return out
 
 

@@ -255,7 +255,7 @@ def test_cases_are_reproducible_and_complete():
     assert sum(c.label == "unexplained" for c in held) >= 3
     assert sum(c.label.startswith("combined:") for c in held) >= 3
     sites = {seeds.draw(c)["site_seed"] for c in held}
-    for prefix in [k + "-" for k in seeds.SETS if k not in "th"]:   # the second to fifth held-out sets
+    for prefix in [k + "-" for k in seeds.SETS if k not in "th"]:   # the second and later held-out sets
         fresh = [c for c in seeds.CASES if c.id.startswith(prefix)]
         for cause in seeds.CATALOGUE:
             cs = [c for c in fresh if c.label == cause]
