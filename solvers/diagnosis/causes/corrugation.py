@@ -4,7 +4,10 @@ Evidence: the spectral peak per passage and whether its wavelength v/f stays the
 speeds. Fit: wavelength and amplitude on the band levels, then wavelength, amplitude and phase
 on the waveform (linear least squares in the phase), the amplitude energy-matched; the crests'
 position (phase) is refitted on the validation data (the nuisance). Claim: its passing frequency
-a third of an octave inside the band.
+a third of an octave inside the band; below its gain threshold, on its own evidence
+(:meth:`Corrugation.evidence_claim`): a line at v/λ standing out of the rail channel's spectrum
+on BOTH passages at the one wavelength fitted, not at a sleeper-passing harmonic n·v/s
+(:func:`line_evidence`).
 """
 from __future__ import annotations
 
@@ -43,6 +46,25 @@ CORRUGATION_REFINE_STEP_RAYLEIGH = 0.5
 #: admits t-combined-0, one admitting t-corrugation-1 admits four more. Their validated gains
 #: (2.2 and 4.9 %) sit among the absent ones' (up to 2.3 %, t-speed_error-2). No tolerance and
 #: no gain floor separates them with a margin on these data.
+
+
+#: Smallest prominence of the corrugation's line v/λ on the weaker of the two passages for the
+#: line to be a claim basis [dB] (:func:`line_evidence`). Set 2026-12-18 (helper i11c) on world 2
+#: TUNING cases t- and the seen set h- (benchmarks/corrugation_lines.py, round 0, flag set
+#: ``survey``): see the module's docs section "A claim basis for the corrugation: its line on
+#: both passages" (docs/diagnosis_world2.md) for the table. The statistic's null — the largest
+#: weaker-passage prominence any wavelength of the search range reaches on a case WITHOUT
+#: corrugation (every λ scanned, so no fit can land higher) — is filled in below from that run.
+LINE_MIN_PROMINENCE_DB = 24.0
+#: Half-width of the local background around a line [-]: the median of the periodogram's bins
+#: within ±10 % of the line's frequency (outside the line's own search window and the Hann main
+#: lobe, 2 bins) — wide enough to hold ≥ 100 bins at the band's lower edge (20 Hz·0.2·T, T ≥ 3 s
+#: … 60 bins at 50 Hz), narrow enough that the acceleration spectrum's slope over it (≤ 2 dB
+#: for a 40 dB/decade roll-off over ±10 %) does not set the median.
+LINE_BACKGROUND_REL = 0.10
+#: Bins either side of the line's window left out of its background [-]: the Hann window's
+#: main-lobe half-width (2 bins), where the line's own leakage sits.
+LINE_HANN_LOBE_BINS = 2
 
 
 def wavelength_search(ctx: Ctx) -> tuple[float, float]:
@@ -105,6 +127,16 @@ class Corrugation(Cause):
         fc = fit.parameters["frequency_at_speed_hz"]
         return (f_lo * 2 ** (1 / 3) < fc < f_hi * 2 ** (-1 / 3),
                 "its passing frequency a third of an octave inside the compared band")
+
+    def evidence_claim(self, fit: Fit, cal: Ctx, val: Ctx, base: Extension, base_val: Extension,
+                       min_gain_pct: float = 0.0) -> dict:
+        """The corrugation's own line: at the wavelength fitted on the calibration data, a
+        line at v/λ at least LINE_MIN_PROMINENCE_DB above its neighbourhood on the rail
+        channel of BOTH data sets, at neither a sleeper-passing harmonic, moving with the
+        speed (:func:`line_evidence`). What the gain cannot show: the roughness's response
+        and the records' noise dwarf one line's energy (a right fit's validated gain 0.9–5 %,
+        docs/diagnosis_world2.md "Right fits that are not claimed")."""
+        return line_evidence(fit.parameters["wavelength_m"], cal, val)
 
     def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
         """The same wavelength within max(2/(f_c·T), CORRUGATION_SCAN_REL): a record of T
@@ -205,3 +237,151 @@ def _fit_phase(ctx, base, lam, a):
 
 
 CAUSE = Corrugation()
+
+
+# --------------------------------------------------------------------------- line evidence
+def line_record(ctx: Ctx):
+    """The record the line evidence reads: the rail channel (the corrugation excites the rail
+    at the contact; the sleeper sees it through the pad's low-pass), else the first record."""
+    for r in ctx.recs:
+        if r.fw.pa.location == "rail":
+            return r
+    return ctx.recs[0]
+
+
+def periodogram(ctx: Ctx, rec=None) -> tuple[np.ndarray, np.ndarray]:
+    """(f [Hz], P) of the Hann-windowed band-passed measurement on the data set's window (the
+    one the misfits use), mean removed, no zero padding: bins 1/T apart (T the window's
+    duration), the Rayleigh resolution of a line. Cached on the record per window."""
+    r = line_record(ctx) if rec is None else rec
+    key = ("LINE_PERIODOGRAM", ctx.i0, ctx.i1)
+    if key not in r.cache:
+        y = np.asarray(r.meas_bp[ctx.i0:ctx.i1], float)
+        w = np.hanning(y.size)
+        r.cache[key] = (np.fft.rfftfreq(y.size, 1.0 / r.fs), np.abs(np.fft.rfft((y - y.mean()) * w)) ** 2)
+    return r.cache[key]
+
+
+def line_tolerance(fc_hz: float, duration_s: float) -> float:
+    """Relative half-width within which a line at ``fc_hz`` counts as the same wavelength [-]:
+    the agreement's tolerance max(2/(f_c·T), CORRUGATION_SCAN_REL) (:meth:`Corrugation.agree`;
+    the fitted λ is known to 1/(f_c·T) from one record, the other record's line to as much)."""
+    if fc_hz > 0 and duration_s > 0:
+        return max(2.0 / (fc_hz * duration_s), CORRUGATION_SCAN_REL)
+    return CORRUGATION_SCAN_REL
+
+
+def prominence_db(f: np.ndarray, P: np.ndarray, fc: float, half_hz: float) -> tuple[float | None, float | None]:
+    """(prominence [dB], frequency of the largest bin [Hz]) of a line near ``fc``: the largest
+    periodogram bin within ±max(1.5 bins, ``half_hz``) of ``fc`` over the median of the bins
+    within ±LINE_BACKGROUND_REL·fc outside that window and its Hann main lobe
+    (LINE_HANN_LOBE_BINS). (None, None) where fewer than 10 background bins exist."""
+    df = float(f[1] - f[0])
+    hw = max(1.5 * df, half_hz)
+    d = np.abs(f - fc)
+    near = d <= hw
+    bg = (d <= LINE_BACKGROUND_REL * fc) & (d > hw + LINE_HANN_LOBE_BINS * df)
+    if not near.any() or bg.sum() < 10:
+        return None, None
+    i = int(np.flatnonzero(near)[np.argmax(P[near])])
+    med = float(np.median(P[bg]))
+    if not med > 0:
+        return None, None
+    return 10.0 * math.log10(max(float(P[i]), 1e-300) / med), float(f[i])
+
+
+def passage_line(ctx: Ctx, lam: float) -> dict:
+    """The line a corrugation of wavelength ``lam`` puts on this data set's rail record: at
+    f_c = v/λ (v the reported speed), searched within ±line_tolerance·f_c; its prominence
+    (:func:`prominence_db`), the wavelength its largest bin implies (v/f_peak), the nearest
+    sleeper-passing harmonic n·v/s (s the scenario's spacing) and whether it lies within the
+    line's window and the Hann main lobe of f_c (then the line cannot be told from the
+    sleeper-passing line), and the prominence at 2·f_c (the corrugation's first harmonic; reported,
+    not required: the contact filter and the rail's receptance may leave it below the rest)."""
+    r = line_record(ctx)
+    f, P = periodogram(ctx, r)
+    T = (ctx.i1 - ctx.i0) / float(r.fs)
+    df = float(f[1] - f[0])
+    v = float(ctx.speed)
+    fc = v / lam
+    tol = line_tolerance(fc, T)
+    lo, hi = float(r.bands[0][0]), float(r.bands[1][-1])
+    s = float(r.fw.p.s)
+    n = max(int(round(fc * s / v)), 1)
+    fn = n * v / s
+    out = {"channel": r.fw.pa.location, "speed_m_s": v, "duration_s": T, "bin_hz": df, "f_hz": fc,
+           "half_width_hz": max(1.5 * df, tol * fc), "in_band": bool(lo <= fc <= hi),
+           "sleeper_n": n, "sleeper_f_hz": fn,
+           "at_sleeper_line": bool(abs(fc - fn) <= max(1.5 * df, tol * fc) + LINE_HANN_LOBE_BINS * df)}
+    pr, fpk = prominence_db(f, P, fc, tol * fc) if out["in_band"] else (None, None)
+    out["prominence_db"] = pr
+    out["peak_hz"] = fpk
+    out["peak_wavelength_m"] = (v / fpk) if fpk else None
+    out["harmonic_prominence_db"] = (prominence_db(f, P, 2 * fc, tol * 2 * fc)[0] if 2 * fc <= hi else None)
+    return out
+
+
+def line_evidence(lam: float, cal: Ctx, val: Ctx, threshold_db: float = LINE_MIN_PROMINENCE_DB) -> dict:
+    """Whether the data show a corrugation of wavelength ``lam``: its line v/λ standing out
+    of the rail channel's spectrum on BOTH data sets at that one λ.
+
+    A corrugation excites the rail at v/λ on every passage, so two passages at speeds v1, v2
+    give lines at f1/f2 = v1/v2 with one λ. Of the rest of the catalogue, a resonance (mount,
+    P2, a sensor's corner) stays at one frequency; the sleeper-passing lines n·v/s also scale
+    with v (refused here: at one of them the line cannot be told from the sleepers'); a speed
+    error shifts every speed-scaled line together (the corrugation's λ then comes out × the
+    speed factor, the cause is still there); a wheel flat's comb k·v/(2πR) scales with v too,
+    but its lines are not placed at a known frequency (world 2's wheel radii are 2–12 % off
+    the scenario's: at k ≥ 10 the comb's uncertainty exceeds its spacing), so it cannot be
+    refused by frequency — the null below is measured on the flat cases too. A line that does
+    not move (the two speeds' lines within each other's windows) is no evidence of the motion:
+    refused.
+
+    Returns {'passed', 'test' (in words), 'weaker_prominence_db', 'threshold_db',
+    'passages': [passage_line(cal), passage_line(val)], ...}."""
+    a, b = passage_line(cal, lam), passage_line(val, lam)
+    out = {"basis": "line", "wavelength_m": lam, "threshold_db": threshold_db, "passages": [a, b]}
+    proms = [p["prominence_db"] for p in (a, b)]
+    moves = abs(a["f_hz"] - b["f_hz"]) > (a["half_width_hz"] + b["half_width_hz"]
+                                           + LINE_HANN_LOBE_BINS * max(a["bin_hz"], b["bin_hz"]))
+    out["moves"] = bool(moves)
+    why = []
+    if any(p is None for p in proms):
+        out.update(passed=False, weaker_prominence_db=None,
+                   test=f"line at v/λ ({1e3 * lam:.2f} mm): outside the compared band or too near its edge on a passage")
+        return out
+    weak = float(min(proms))
+    out["weaker_prominence_db"] = weak
+    sl = [p for p in (a, b) if p["at_sleeper_line"]]
+    if sl:
+        why.append(f"at the sleeper-passing harmonic n = {sl[0]['sleeper_n']} (s/n = {1e3 * float(cal.recs[0].fw.p.s) / sl[0]['sleeper_n']:.2f} mm)")
+    if not moves:
+        why.append("the two passages' lines do not move apart beyond their windows (speeds "
+                   f"{a['speed_m_s']:.2f} / {b['speed_m_s']:.2f} m/s): a fixed line would look the same")
+    ok = weak >= threshold_db and not why
+    lines = ", ".join(f"{p['f_hz']:.1f} Hz at {p['speed_m_s']:.2f} m/s: {p['prominence_db']:+.1f} dB" for p in (a, b))
+    out["passed"] = bool(ok)
+    out["test"] = (f"line at v/λ = {1e3 * lam:.2f} mm on the {a['channel']} channel ({lines}; prominence over the "
+                   f"median of the ±{100 * LINE_BACKGROUND_REL:.0f} % neighbourhood): weaker {weak:+.1f} dB "
+                   f"{'>=' if weak >= threshold_db else '<'} {threshold_db:.1f} dB"
+                   + ("; refused: " + "; ".join(why) if why else ""))
+    return out
+
+
+def line_scan(cal: Ctx, val: Ctx, lam_lo: float, lam_hi: float) -> dict:
+    """The largest weaker-passage prominence any wavelength in [lam_lo, lam_hi] reaches
+    (:func:`line_evidence`'s statistic, sleeper-passing harmonics and non-moving lines left
+    out), on a grid of half the line tolerance: an upper bound of what any corrugation fit on
+    these data can show — the null of the claim basis where the cause is absent."""
+    best = {"weaker_prominence_db": -math.inf, "wavelength_m": None}
+    lam = lam_lo
+    while lam <= lam_hi:
+        e = line_evidence(lam, cal, val, math.inf)
+        a = e["passages"][0]
+        w = e.get("weaker_prominence_db")
+        if (w is not None and e["moves"] and not any(p["at_sleeper_line"] for p in e["passages"])
+                and w > best["weaker_prominence_db"]):
+            best = {"weaker_prominence_db": w, "wavelength_m": lam,
+                    "prominences_db": [p["prominence_db"] for p in e["passages"]]}
+        lam *= 1.0 + 0.5 * line_tolerance(a["f_hz"], a["duration_s"])
+    return best
