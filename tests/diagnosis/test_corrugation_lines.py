@@ -25,9 +25,12 @@ FS = 4096.0
 T = 3.5
 S = 0.65                      # world 2's sleeper spacing (nominal.json)
 BANDS = (np.array([20.0]), np.array([1500.0]))
+#: world 2's nominal track as the surrogate reads it (params_from(nominal.json): EI [N·m²],
+#: m_r [kg/m], pad and ballast stiffness per seat [N/m], half sleeper mass [kg], spacing [m])
+TRACK = dict(s=S, EI=4.6851e6, m_r=56.0, k_p=90e6, k_b=85e6, m_s=149.0)
 
 
-def _ctx(v, lines=(), seed=0, location="rail", amp=1.0, fixed=()):
+def _ctx(v, lines=(), seed=0, location="rail", amp=1.0, fixed=(), doppler_only=()):
     """A data set at reported speed v [m/s]: white noise of unit variance plus sinusoids at
     v/λ for each λ in ``lines`` and at each fixed frequency in ``fixed`` [Hz], of amplitude ``amp``."""
     rng = np.random.default_rng(seed)
@@ -36,12 +39,15 @@ def _ctx(v, lines=(), seed=0, location="rail", amp=1.0, fixed=()):
     y = rng.standard_normal(n)
     for lam in lines:
         y = y + amp * np.sin(2 * math.pi * (v / lam) * t + 0.3)
+    for lam in doppler_only:        # the line's radiated images only, none at v/λ itself
+        for fd in C.doppler_lines(SimpleNamespace(**TRACK), v / lam, v)[1:]:
+            y = y + amp * np.sin(2 * math.pi * fd * t + 0.7)
     for f in fixed:
         y = y + amp * np.sin(2 * math.pi * f * t + 1.1)
     other = SimpleNamespace(fs=FS, meas_bp=rng.standard_normal(n), bands=BANDS, cache={},
-                            fw=SimpleNamespace(pa=SimpleNamespace(location="sleeper"), p=SimpleNamespace(s=S)))
+                            fw=SimpleNamespace(pa=SimpleNamespace(location="sleeper"), p=SimpleNamespace(**TRACK)))
     rec = SimpleNamespace(fs=FS, meas_bp=y, bands=BANDS, cache={},
-                          fw=SimpleNamespace(pa=SimpleNamespace(location=location), p=SimpleNamespace(s=S)))
+                          fw=SimpleNamespace(pa=SimpleNamespace(location=location), p=SimpleNamespace(**TRACK)))
     return SimpleNamespace(recs=[other, rec], i0=0, i1=n, speed=float(v))
 
 
@@ -125,3 +131,19 @@ def test_evidence_claim_is_the_line_basis():
     assert "line at v/λ" in ec["test"] and "dB" in ec["test"]
     ec0 = C.CAUSE.evidence_claim(fit, _ctx(18.0, seed=21), _ctx(21.0, seed=22), Extension(), Extension(), 3.0)
     assert ec0 is not None and not ec0["passed"]
+
+
+def test_the_doppler_images_count():
+    """World 2 (h-corrugation-4, truth 41.27 mm, 32.0 / 39.1 m/s): +7.4 / +11.3 dB at v/λ, but
+    +26.2 / +30.2 dB at v/λ/(1 ± v/c), the waves the wheel radiates ahead and behind. A line
+    seen only at its Doppler images on both passages is the corrugation's."""
+    p = SimpleNamespace(**TRACK)
+    c = C.bending_phase_speed(p, 320.0)
+    assert 1000.0 < c < 1150.0          # 1068 m/s at 320 Hz on world 2's track (984 at 400 Hz)
+    assert C.bending_phase_speed(p, 250.0) is None      # in the support's stop band: no wave
+    fs = C.doppler_lines(p, 320.0, 18.0)
+    assert fs[1] > 320.0 > fs[2] and fs[1] / 320.0 - 1 == pytest.approx(18.0 / (c - 18.0), rel=1e-9)
+    cal, val = _ctx(18.0, seed=23, amp=0.5, doppler_only=[LAM]), _ctx(21.0, seed=24, amp=0.5, doppler_only=[LAM])
+    e = C.line_evidence(LAM, cal, val)
+    assert all(q["prominence_line_db"] < C.LINE_MIN_PROMINENCE_DB for q in e["passages"])
+    assert e["passed"] == C.LINE_DOPPLER

@@ -48,6 +48,9 @@ CORRUGATION_REFINE_STEP_RAYLEIGH = 0.5
 #: no gain floor separates them with a margin on these data.
 
 
+#: Whether the line evidence takes, per passage, the largest of the prominences at v/λ and at
+#: its two Doppler-shifted images f/(1 ∓ v/c) (:func:`doppler_lines`).
+LINE_DOPPLER = True
 #: Smallest prominence of the corrugation's line v/λ on the weaker of the two passages for the
 #: line to be a claim basis [dB] (:func:`line_evidence`). Set 2026-12-18 (helper i11c) on world 2
 #: TUNING cases t- and the seen set h- (benchmarks/corrugation_lines.py, round 0, flag set
@@ -290,6 +293,37 @@ def prominence_db(f: np.ndarray, P: np.ndarray, fc: float, half_hz: float) -> tu
     return 10.0 * math.log10(max(float(P[i]), 1e-300) / med), float(f[i])
 
 
+def bending_phase_speed(p, f_hz: float) -> float | None:
+    """Phase speed ω/k of the propagating bending wave of the supported rail at ``f_hz`` [m/s]
+    (the surrogate's Euler–Bernoulli rail on the discrete-seat support smeared over s,
+    solvers/diagnosis/model.py: κ(ω) = K_sup/s − m_r ω², K_sup = K_p (K_b − ω² m_s) /
+    (K_p + K_b − ω² m_s), stiffnesses real): k = (−κ/EI)^(1/4) where κ < 0; None below the
+    track's cut-on (κ ≥ 0: no propagating wave, the response near-field only)."""
+    w = 2 * math.pi * f_hz
+    kb = p.k_b - w * w * p.m_s
+    ksup = p.k_p * kb / (p.k_p + kb) if (p.k_p + kb) != 0 else math.inf
+    kap = ksup / p.s - p.m_r * w * w
+    if not (kap < 0 and math.isfinite(kap)):
+        return None
+    return w / (-kap / p.EI) ** 0.25
+
+
+def doppler_lines(p, f0: float, v: float) -> list[float]:
+    """The frequencies at which a fixed sensor sees a source of frequency ``f0`` moving at
+    ``v`` along the rail [Hz]: f0 itself (the near field while the wheel is over the sensor) and,
+    above the cut-on, the waves it radiates ahead and behind, Doppler-shifted to
+    f0/(1 ∓ v/c) with c the bending wave's phase speed (:func:`bending_phase_speed`; first
+    order Δω = k·v). On world 2's nominal track c = 367 m/s at 150 Hz, no wave at 200–290 Hz
+    (the support's stop band), 1236 / 984 / 1031 / 1119 / 1370 m/s at 300 / 400 / 500 / 630 /
+    1000 Hz: at 10–40 m/s v/c is 1–4 %, more than the line tolerance (0.5 %), so the line at v/λ
+    is split (measured on world 2 TUNING/SEEN cases: h-corrugation-4, truth 41.27 mm, +7.4 / +11.3 dB
+    at v/λ, +26.2 / +30.2 dB at its image behind, docs/diagnosis_world2.md)."""
+    c = bending_phase_speed(p, f0)
+    if c is None or not c > v:
+        return [f0]
+    return [f0, f0 / (1 - v / c), f0 / (1 + v / c)]
+
+
 def passage_line(ctx: Ctx, lam: float) -> dict:
     """The line a corrugation of wavelength ``lam`` puts on this data set's rail record: at
     f_c = v/λ (v the reported speed), searched within ±line_tolerance·f_c; its prominence
@@ -314,6 +348,15 @@ def passage_line(ctx: Ctx, lam: float) -> dict:
            "sleeper_n": n, "sleeper_f_hz": fn,
            "at_sleeper_line": bool(abs(fc - fn) <= max(1.5 * df, tol * fc) + LINE_HANN_LOBE_BINS * df)}
     pr, fpk = prominence_db(f, P, fc, tol * fc) if out["in_band"] else (None, None)
+    # the Doppler-shifted lines ahead/behind (reported; used where LINE_DOPPLER)
+    dop = []
+    for fd in doppler_lines(r.fw.p, fc, v)[1:]:
+        dop.append({"f_hz": fd, "prominence_db": (prominence_db(f, P, fd, tol * fd)[0] if lo <= fd <= hi else None)})
+    out["doppler"] = dop
+    out["prominence_line_db"] = pr
+    if LINE_DOPPLER and pr is not None:
+        best = max([pr] + [d["prominence_db"] for d in dop if d["prominence_db"] is not None])
+        pr = best
     out["prominence_db"] = pr
     out["peak_hz"] = fpk
     out["peak_wavelength_m"] = (v / fpk) if fpk else None
