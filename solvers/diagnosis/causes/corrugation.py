@@ -52,18 +52,25 @@ CORRUGATION_REFINE_STEP_RAYLEIGH = 0.5
 #: its two Doppler-shifted images f/(1 ∓ v/c) (:func:`doppler_lines`).
 LINE_DOPPLER = True
 #: Smallest prominence of the corrugation's line v/λ on the weaker of the two passages for the
-#: line to be a claim basis [dB] (:func:`line_evidence`). Set 2026-12-18 (helper i11c) on world 2
-#: TUNING cases t- and the seen set h- (benchmarks/corrugation_lines.py, round 0, flag set
-#: ``survey``): see the module's docs section "A claim basis for the corrugation: its line on
-#: both passages" (docs/diagnosis_world2.md) for the table. The statistic's null — the largest
-#: weaker-passage prominence any wavelength of the search range reaches on a case WITHOUT
-#: corrugation (every λ scanned, so no fit can land higher) — is filled in below from that run.
+#: line to be a claim basis [dB] (:func:`line_evidence`; Doppler images included). Set
+#: 2026-12-18 (helper i11c) on world 2 TUNING cases t- and the SEEN set h- (the 63 of them
+#: without corrugation then generated: every t- case, h- controls, outside effects, joints,
+#: flats, resonances, sensor_bandwidth-0/1; benchmarks/corrugation_lines.py, round 0, flag set
+#: ``survey``). Null: on each case, the largest weaker-passage prominence ANY wavelength of
+#: the search range reaches (``line_scan``: every λ, so no fit can land higher): median
+#: +17.2 dB, 90 % +19.5 dB, max +21.2 dB (h-rail_joint-0), mean 16.9, σ 2.1 dB. Threshold: that
+#: maximum + 2.8 dB (a factor 1.9 in power; mean + 3.3 σ: under a normal tail 0.02 spurious
+#: claims per 36 cases — the data cannot show the tail's shape, hence a margin beyond the
+#: largest value seen, not a quantile). The 9 corrugations' lines at their truth's λ: weaker
+#: passage +21.4 (h-corrugation-5), +22.0 (h-corrugation-0), +23.7 (t-corrugation-2),
+#: +26.2 … +39.0 dB (the other six). Checked on cases the threshold was not set on:
+#: docs/diagnosis_world2.md "A claim basis for the corrugation: its line on both passages".
 LINE_MIN_PROMINENCE_DB = 24.0
 #: Half-width of the local background around a line [-]: the median of the periodogram's bins
 #: within ±10 % of the line's frequency (outside the line's own search window and the Hann main
-#: lobe, 2 bins) — wide enough to hold ≥ 100 bins at the band's lower edge (20 Hz·0.2·T, T ≥ 3 s
-#: … 60 bins at 50 Hz), narrow enough that the acceleration spectrum's slope over it (≤ 2 dB
-#: for a 40 dB/decade roll-off over ±10 %) does not set the median.
+#: lobe, 2 bins): 0.2·f·T bins (46 at 100 Hz in the shortest window here, T = 2.3 s; at least 10
+#: are required, else no prominence), narrow enough that the acceleration spectrum's slope over
+#: it (≤ 1.7 dB for a 40 dB/decade roll-off over ±10 %) does not set the median.
 LINE_BACKGROUND_REL = 0.10
 #: Bins either side of the line's window left out of its background [-]: the Hann window's
 #: main-lobe half-width (2 bins), where the line's own leakage sits.
