@@ -411,8 +411,8 @@ def line_evidence(lam: float, cal: Ctx, val: Ctx, threshold_db: float = LINE_MIN
     ok = weak >= threshold_db and not why
     lines = ", ".join(f"{p['f_hz']:.1f} Hz at {p['speed_m_s']:.2f} m/s: {p['prominence_db']:+.1f} dB" for p in (a, b))
     out["passed"] = bool(ok)
-    out["test"] = (f"line at v/λ = {1e3 * lam:.2f} mm on the {a['channel']} channel ({lines}; prominence over the "
-                   f"median of the ±{100 * LINE_BACKGROUND_REL:.0f} % neighbourhood): weaker {weak:+.1f} dB "
+    out["test"] = (f"line at v/λ = {1e3 * lam:.2f} mm on the {a['channel']} channel ({lines}; the line or its "
+                   f"Doppler images, prominence over the median of the ±{100 * LINE_BACKGROUND_REL:.0f} % neighbourhood): weaker {weak:+.1f} dB "
                    f"{'>=' if weak >= threshold_db else '<'} {threshold_db:.1f} dB"
                    + ("; refused: " + "; ".join(why) if why else ""))
     return out
@@ -421,8 +421,11 @@ def line_evidence(lam: float, cal: Ctx, val: Ctx, threshold_db: float = LINE_MIN
 def line_scan(cal: Ctx, val: Ctx, lam_lo: float, lam_hi: float) -> dict:
     """The largest weaker-passage prominence any wavelength in [lam_lo, lam_hi] reaches
     (:func:`line_evidence`'s statistic, sleeper-passing harmonics and non-moving lines left
-    out), on a grid of half the line tolerance: an upper bound of what any corrugation fit on
-    these data can show — the null of the claim basis where the cause is absent."""
+    out), on a grid of half the line tolerance: an upper bound, up to the grid, of what any
+    corrugation fit on these data can show (a fit's window lies within the union of its two
+    nearest grid points' windows; the two passages' maxima may come from different ones of
+    them, and the ±10 % background median shifts by the quarter-tolerance offset)
+    — the null of the claim basis where the cause is absent."""
     best = {"weaker_prominence_db": -math.inf, "wavelength_m": None}
     lam = lam_lo
     while lam <= lam_hi:
