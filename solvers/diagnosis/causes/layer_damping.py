@@ -41,11 +41,14 @@ TRANSFER_SPAN = 2.0
 STIFFNESS_NUISANCE = (0.2, 5.0)
 #: Least gain of the validation data's transfer misfit [%], the model with the damping and
 #: stiffness factors fitted on the calibration data's transfer against the model with the
-#: stiffness alone fitted there, for a claim on the transfer. World-2 tuning cases, round 0
-#: (docs/diagnosis_world2.md "Layer damping on the sleeper/rail transfer"): 28.6, 83.7 and
-#: 92.1 % where the damping is off nominal; at most 9.1 % (a voided sleeper) on the other 31.
-#: 20 % lies between them, about twice the largest gain without the cause.
-DAMPING_TRANSFER_GAIN_PCT = 20.0
+#: stiffness alone fitted there, for a claim on the transfer. Set on the world-2 TUNING cases,
+#: round 0 (docs/diagnosis_world2.md "Layer damping on the sleeper/rail transfer"): 28.6, 83.7
+#: and 92.1 % where the damping is off nominal; without it at most 20.6 % (t-unmodelled_resonance-2,
+#: a mount resonance at 385 Hz on one channel, which the transfer sees too; 43.4 % on
+#: t-unmodelled_resonance-1 with the factor at its bound of 10, which core's bound rule refuses),
+#: the rest at most 15.1 %. 25 % lies between the largest gain without the cause and the
+#: smallest with it; checked on the seen sets x- and y- (same section).
+DAMPING_TRANSFER_GAIN_PCT = 25.0
 
 
 class LayerDamping(FactorCause):
