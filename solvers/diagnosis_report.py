@@ -186,6 +186,8 @@ class UnexplainedResidual(_ReportModel):
     n_events: int = Field(0, ge=0, description="Events over all data sets [-]")
     note: str = Field("", description="What an event is [-]")
     chain_faults: list[str] = Field(default_factory=list, description="Recording-chain faults of the input (clipping, baseline wander), also among the reasons [-]")
+    sensor_artefacts: list[str] = Field(default_factory=list, description="Sensor-side events (one-channel bursts away from the axles, a loose mount's one-sided response: solvers.diagnosis.verdict.sensor_side), also among the reasons; no catalogue cause is ranked above 'unexplained' when any holds [-]")
+    sensor_side: list[dict[str, Any]] = Field(default_factory=list, description="Per data set, the sensor-side tests' figures: its one-channel bursts (channel, time, excess over the model and over the other channel [dB], nearest axle [m]) and per channel the up/down peak ratio [-]")
 
 
 class DiagnosisReport(_ReportModel):

@@ -74,10 +74,18 @@ def verdict_of(unexpl: dict, accepted: list, faults: list) -> tuple[dict, str, l
     The verdict: "explained" (claimed causes, and the extended model explains the data),
     "none" (nothing claimed, and the nominal model explains the data), "unexplained" (the final
     model does not explain it, whatever was claimed, or a channel clips or its zero wanders: the
-    reasons say why)."""
+    reasons say why).
+
+    A sensor-side event (``unexpl['sensor_artefacts']``: :func:`~solvers.diagnosis.verdict.sensor_side`)
+    means a record holds what its sensor's mount or cable made, not the track: the ranked causes are
+    then ``['unexplained']`` alone — a cause fitted to such a record is not claimed (its row stays
+    in ``accepted`` and the findings, as what the fit did), so no catalogue name is given for an
+    effect outside the catalogue."""
     if faults:
         unexpl = dict(unexpl, reasons=list(faults) + list(unexpl["reasons"]), unexplained=True, chain_faults=list(faults))
     verdict = "unexplained" if unexpl["unexplained"] else ("explained" if accepted else NONE)
+    if unexpl.get("sensor_artefacts"):
+        return unexpl, "unexplained", [UNEXPLAINED]
     ranked = [a["cause"] for a in accepted] or ([UNEXPLAINED] if verdict == "unexplained" else [NONE])
     return unexpl, verdict, ranked
 
@@ -162,7 +170,7 @@ def _finish(inp: DiagnosisInput, rep: dict) -> Result:
         "top_cause": ranked_causes[0],
         "verdict": verdict,
         "verdict_reasons": unexpl["reasons"],
-        "headline": _headline(verdict, accepted, unexpl["reasons"], warns),
+        "headline": _headline(verdict, accepted, unexpl["reasons"], warns, bool(unexpl.get("sensor_artefacts"))),
         "accepted": [dict(r) for r in accepted],
         "findings": findings,
         "rounds": [[dict(r) for r in rows] for rows in rep["rounds"]],
@@ -184,10 +192,15 @@ def _finish(inp: DiagnosisInput, rep: dict) -> Result:
     return res
 
 
-def _headline(verdict, accepted, reasons, warns) -> str:
-    """One sentence for the top of the page and the CLI; warnings change it."""
+def _headline(verdict, accepted, reasons, warns, sensor_side: bool = False) -> str:
+    """One sentence for the top of the page and the CLI; warnings change it. With a sensor-side
+    event (``sensor_side``) the fitted causes are named as not claimed."""
     names = ", ".join(a["cause"] for a in accepted)
-    if verdict == "unexplained":
+    if verdict == "unexplained" and sensor_side:
+        h = ("Unexplained: a record holds events its sensor made, not the track"
+             + (f" ({names} fitted, not claimed)" if names else "") + f" ({reasons[0]}"
+             + (f"; and {len(reasons) - 1} more reason(s)" if len(reasons) > 1 else "") + ")")
+    elif verdict == "unexplained":
         h = ("Unexplained: the model does not explain the measurement"
              + (f" even with {names}" if names else "") + f" ({reasons[0]}"
              + (f"; and {len(reasons) - 1} more reason(s)" if len(reasons) > 1 else "") + ")")

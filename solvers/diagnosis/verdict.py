@@ -11,7 +11,13 @@ import math
 import numpy as np
 from scipy import signal
 
-from solvers.diagnosis.context import MAX_IMPLAUSIBLE_SHARE, expected_power, fit_roughness, plausible_roughness_db
+from dataclasses import replace
+
+from scipy import ndimage
+from scipy.signal import sosfiltfilt
+
+from solvers.diagnosis.context import (IMPACT_HP_HZ, MAX_IMPLAUSIBLE_SHARE, N_ROUGH, ROUGH_SEED, Ctx, expected_power,
+                                       fit_roughness, plausible_roughness_db, shape_from)
 
 
 #: Verdict thresholds (docs/diagnosis.md "Verdict"). An event is a 50 ms window whose
@@ -97,8 +103,11 @@ def assess(ctxs, exts, labels=None) -> dict:
         if len(events) > MAX_EVENTS:
             ts = ", ".join(f"{e['t_s']:.2f} s" for e in events[:6])
             reasons.append(f"{lab}: {len(events)} events the model has no energy for (> {EVENT_DB:g} dB above its expected level; at {ts}{' …' if len(events) > 6 else ''})")
+    side, side_reasons = sensor_side(ctxs, exts)
+    reasons += side_reasons
     return {"per_data_set": per, "reasons": reasons, "unexplained": bool(reasons),
             "n_events": int(sum(p["n_events"] for p in per)),
+            "sensor_side": side, "sensor_artefacts": side_reasons,
             "note": (f"events: 50 ms windows with measured power > {EVENT_DB:g} dB above the model's expected power "
                      "(deterministic response + the fitted random roughness's expectation)")}
 
@@ -217,3 +226,135 @@ def wander_reasons(passages, f_min: float, f_max: float) -> list[str]:
                            f"{f_min:g}–{f_max:g} Hz content (on records without drift it measured 0.1–9 % of that content): "
                            "the recording chain's zero drifts, so the record is not only what the sensor saw")
     return out
+
+
+#: Sensor-side events (issue 10, "never mislabel"): what one sensor recorded and the track did not
+#: make. The two sensors of a section (the sleeper's end and the rail foot above it) both see
+#: every event of the track — a wheel's impact at a flat or a joint, a wheel passing, the rail's
+#: ringing — through the track's transfer between them, which is linear and changes only as the
+#: wheels move; a mount resonance or a chain's hidden low-pass (catalogue causes, which keep their
+#: names) is a fixed linear filter on its channel and changes that transfer by the same factor at
+#: all times. A rattling cable or connector, or a sensor chattering on a loose seat, makes short
+#: bursts on its own channel only. A *one-channel burst* is a local peak (≥ 30 ms apart) of a
+#: channel's BURST_WINDOW_S power above IMPACT_HP_HZ that
+#:   (a) exceeds the final model's expected power there (deterministic response + the fitted
+#:       random roughness's expectation + the record's quiet floor, as context.impulses) by
+#:       BURST_EXCESS_DB — energy the model has no account of; a 4 ms window of a > 150 Hz band
+#:       has ~7 degrees of freedom: a 10 dB chance excess has a probability of order 1e-7; and
+#:   (b) stands BURST_CHANNEL_DB above the running median (over BURST_BASELINE_S) of that
+#:       channel's power over the other channel's: the other sensor, at the same sleeper, did not
+#:       see it. 10 dB: on the 31 single-cause and control tuning cases (t-, nominal model),
+#:       every burst that passed (a) and lay at least BURST_QUIET_M from every axle stood < 10 dB
+#:       above the ratio's median except 5 (3 on t-wheel_flat-0, a 5.8 m/s passage aligned
+#:       without detector; 2 on t-unmodelled_resonance-1); on t-rattle-0's rail channel 13 of 17
+#:       stood above it (docs/diagnosis_world2.md "Sensor-side events").
+#: Counted where no axle is within BURST_QUIET_M of the sensor (the track's transfer between the
+#: two sensors changes as a wheel crosses the instrumented sleeper, within a sleeper spacing / v,
+#: faster than the ratio's median follows; 2 m: three sleeper spacings, where the surrogate's and
+#: the world's responses to a passing wheel have decayed by more than 10 dB in this band).
+#: More than MAX_SENSOR_BURSTS over the data (all passages) → "unexplained", named as a sensor-side
+#: event; no catalogue cause is ranked above it (api.verdict_of).
+BURST_WINDOW_S = 0.004
+BURST_EXCESS_DB = 10.0
+BURST_CHANNEL_DB = 10.0
+BURST_BASELINE_S = 0.25
+BURST_QUIET_M = 2.0
+MAX_SENSOR_BURSTS = 4
+
+
+def _hp_powers(ctx: Ctx, ext) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per record of ``ctx`` (whole records): (measured, expected) power above IMPACT_HP_HZ over
+    BURST_WINDOW_S windows; the expectation as :func:`solvers.diagnosis.context.impulses` forms
+    it (deterministic² + the random roughness's expectation over 5 windows + the quiet floor:
+    the IMPULSE_FLOOR_PCT percentile of the measured power)."""
+    from solvers.diagnosis.context import IMPULSE_FLOOR_PCT
+    r0 = ctx.recs[0]
+    full = Ctx(ctx.recs, 0, r0.fw.pa.n, ctx.speed, ctx.t_first, ctx.label)
+    rf = fit_roughness(full, ext)
+    v = ext.speed if ext.speed is not None else ctx.speed
+    plain = replace(ext, flats=(), joints=(), corrugation=(), hanging=None)
+    out = []
+    for r in ctx.recs:
+        fs = r.fs
+        hp = signal.butter(4, min(IMPACT_HP_HZ, 0.4 * fs) / (fs / 2), "highpass", output="sos")
+        n = max(int(BURST_WINDOW_S * fs), 1)
+        box = np.ones(n) / n
+        det = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.run(ext)))
+        shape = shape_from(rf, r, r.fw.f, v)
+        rnd = 0.0
+        for k in range(N_ROUGH):
+            a = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.random_run(plain, ROUGH_SEED + k, shape)))
+            rnd = rnd + a * a / N_ROUGH
+        mhp = sosfiltfilt(hp, r.meas_bp)
+        pm = np.convolve(mhp ** 2, box, mode="same")
+        edge = int(0.1 * fs)
+        pq = np.convolve(mhp ** 2, np.ones(5 * n) / (5 * n), mode="same")[edge:pm.size - edge]
+        floor = float(np.percentile(pq, IMPULSE_FLOOR_PCT)) if pq.size else 0.0
+        pe = np.convolve(det * det, box, mode="same") + np.convolve(rnd, np.ones(5 * n) / (5 * n), mode="same") + floor
+        out.append((pm, pe))
+    return out
+
+
+def one_channel_bursts(ctx: Ctx, ext) -> list[dict]:
+    """One-channel bursts (see BURST_*) of the records of ``ctx`` over their whole length, against
+    the model ``ext``: per burst the channel, time, its excess over the model, over the other
+    channel, and the distance of the nearest axle from the sensor. Empty when ``ctx`` has not one
+    sleeper and one rail record at one rate."""
+    locs = [r.fw.pa.location for r in ctx.recs]
+    if len(ctx.recs) < 2 or "sleeper" not in locs or "rail" not in locs:
+        return []
+    i, j = locs.index("sleeper"), locs.index("rail")
+    ri, rj = ctx.recs[i], ctx.recs[j]
+    if ri.fs != rj.fs or ri.fw.pa.n != rj.fw.pa.n:
+        return []
+    P = _hp_powers(ctx, ext)
+    fs, n = ri.fs, ri.fw.pa.n
+    v = ext.speed if ext.speed is not None else ctx.speed
+    t = ri.fw.pa.t0 + np.arange(n) / fs
+    axles = np.asarray(ri.fw.p.axles, float)
+    # distance of the nearest axle from the sensor [m] (the first axle passes it at t_first)
+    dmin = np.min(np.abs(v * (t[:, None] - ctx.t_first) - axles[None, :]), axis=1) if axles.size else np.full(n, np.inf)
+    edge = int(0.1 * fs)
+    out = []
+    for a, b in ((i, j), (j, i)):
+        (pa, ea), (pb, eb) = P[a], P[b]
+        ratio = 10 * np.log10((pa + 1e-30) / (pb + 1e-30))
+        over = ratio - ndimage.median_filter(ratio, size=max(int(BURST_BASELINE_S * fs), 1), mode="nearest")
+        ex = 10 * np.log10((pa + 1e-30) / ea)
+        z = ex.copy()
+        z[:edge] = -np.inf
+        z[max(n - edge, 0):] = -np.inf
+        pk, _ = signal.find_peaks(z, distance=max(int(0.03 * fs), 1))
+        for k in pk[(ex[pk] > BURST_EXCESS_DB) & (over[pk] > BURST_CHANNEL_DB)]:
+            out.append({"channel_location": ctx.recs[a].fw.pa.location, "t_s": float(t[k]), "excess_db": float(ex[k]),
+                        "over_other_channel_db": float(over[k]), "other_excess_db": float(10 * np.log10((pb[k] + 1e-30) / eb[k])),
+                        "nearest_axle_m": float(dmin[k])})
+    return out
+
+
+def sensor_side(ctxs, exts) -> tuple[list[dict], list[str]]:
+    """(per data set: its one-channel bursts, the reasons): the sensor-side tests (BURST_*) over
+    the records of ``ctxs`` (each record once: a single passage split in two is one record)
+    against the final models ``exts``."""
+    seen, figs, quiet = set(), [], []
+    for ctx, ext in zip(ctxs, exts):
+        if id(ctx.recs) in seen:
+            continue
+        seen.add(id(ctx.recs))
+        bursts = one_channel_bursts(ctx, ext)
+        figs.append({"data": ctx.label, "bursts": bursts})
+        quiet += [dict(b, data=ctx.label) for b in bursts if b["nearest_axle_m"] > BURST_QUIET_M]
+    reasons = []
+    if len(quiet) > MAX_SENSOR_BURSTS:
+        by = {}
+        for b in quiet:
+            by.setdefault(b["channel_location"], []).append(b)
+        for loc, bs in sorted(by.items(), key=lambda kv: -len(kv[1])):
+            ts = ", ".join(f"{b['data']} {b['t_s']:.2f} s" for b in bs[:5])
+            reasons.append(
+                f"the {loc} channel holds {len(bs)} short bursts (of {len(quiet)} over the data; limit {MAX_SENSOR_BURSTS}) "
+                f"with no axle within {BURST_QUIET_M:g} m of the sensor, each > {BURST_EXCESS_DB:g} dB above the model's "
+                f"expected power above {IMPACT_HP_HZ:g} Hz and > {BURST_CHANNEL_DB:g} dB above the other channel's usual "
+                f"share (at {ts}{' …' if len(bs) > 5 else ''}): the other sensor at the same sleeper did not see them, so "
+                "the track did not make them — a sensor-side event (a rattling cable or connector, a loose mount)")
+    return figs, reasons
