@@ -262,6 +262,40 @@ BURST_QUIET_M = 2.0
 MAX_SENSOR_BURSTS = 4
 
 
+#: A loose mount (a magnet or clip that lost its grip; issue 10): the sensor follows the rail only
+#: while the rail's downward acceleration stays below what the hold and gravity give it; beyond,
+#: the sensor flies free (it reads the hold's constant deceleration, not the rail) and strikes
+#: its seat upward when it lands. Its record's downward peaks are capped and its upward peaks are
+#: landings: the largest upward peaks exceed the largest downward ones. A linear track's rail
+#: response to a passing train (random roughness, a passing wheel) has peaks of either sign alike,
+#: and the catalogue's impacts (a flat, a joint) push the rail down: their largest peaks are
+#: downward (t-rail_joint-1: 0.39 and 0.46). The figure: the mean of the UPDOWN_PEAKS largest
+#: upward peaks (≥ 10 ms apart) of the band-passed record over that of its downward ones. Above
+#: MAX_UPDOWN_RATIO on a rail channel in any passage → "unexplained", a sensor-side event. Set on
+#: the tuning set (t-, 31 single-cause and control cases, 62 passages: 0.39–1.26; t-loose_sensor-0:
+#: 1.07 and 1.47); checked on the seen sets (docs/diagnosis_world2.md "Sensor-side events").
+#: Only on the rail: a voided sleeper slaps its ballast upward the same way (the sleeper channel's
+#: ratio reached 1.64 on t-hanging_sleeper-1 and 1.77 on t-combined-1), so on a sleeper channel
+#: the ratio is no sensor-side evidence. Sign: as the input states it (``--sign``); a channel given
+#: with the wrong sign turns a joint's downward impacts into upward ones.
+UPDOWN_PEAKS = 5
+MAX_UPDOWN_RATIO = 1.4
+
+
+def up_down_ratio(x, fs: float) -> float | None:
+    """Mean of the UPDOWN_PEAKS largest upward peaks (≥ 10 ms apart) of ``x`` over that of its
+    downward ones; None when either side has fewer peaks."""
+    x = np.asarray(x, float)
+    d = max(int(0.01 * fs), 1)
+    up, _ = signal.find_peaks(x, distance=d)
+    dn, _ = signal.find_peaks(-x, distance=d)
+    if up.size < UPDOWN_PEAKS or dn.size < UPDOWN_PEAKS:
+        return None
+    hi = float(np.mean(np.sort(x[up])[::-1][:UPDOWN_PEAKS]))
+    lo = float(np.mean(np.sort(-x[dn])[::-1][:UPDOWN_PEAKS]))
+    return hi / lo if lo > 0 else None
+
+
 def _hp_powers(ctx: Ctx, ext) -> list[tuple[np.ndarray, np.ndarray]]:
     """Per record of ``ctx`` (whole records): (measured, expected) power above IMPACT_HP_HZ over
     BURST_WINDOW_S windows; the expectation as :func:`solvers.diagnosis.context.impulses` forms
@@ -342,9 +376,19 @@ def sensor_side(ctxs, exts) -> tuple[list[dict], list[str]]:
             continue
         seen.add(id(ctx.recs))
         bursts = one_channel_bursts(ctx, ext)
-        figs.append({"data": ctx.label, "bursts": bursts})
+        ud = {r.fw.pa.location: up_down_ratio(r.meas_bp, r.fs) for r in ctx.recs}
+        figs.append({"data": ctx.label, "bursts": bursts, "up_down_ratio": ud})
         quiet += [dict(b, data=ctx.label) for b in bursts if b["nearest_axle_m"] > BURST_QUIET_M]
     reasons = []
+    loose = [(f["data"], f["up_down_ratio"]["rail"]) for f in figs
+             if (f["up_down_ratio"].get("rail") or 0.0) > MAX_UPDOWN_RATIO]
+    if loose:
+        reasons.append(
+            "the rail channel's response is one-sided: its " + str(UPDOWN_PEAKS) + " largest upward peaks are "
+            + ", ".join(f"{q:.2f} times its largest downward ones ({lab})" for lab, q in loose)
+            + f" (limit {MAX_UPDOWN_RATIO:g}; a linear track's are alike, a flat's or a joint's impacts are downward): "
+            "the downward peaks are capped and the upward ones are landings — a sensor that lets go of the rail "
+            "(a loose mount), not the track")
     if len(quiet) > MAX_SENSOR_BURSTS:
         by = {}
         for b in quiet:
