@@ -270,10 +270,15 @@ MAX_SENSOR_BURSTS = 4
 #: response to a passing train (random roughness, a passing wheel) has peaks of either sign alike,
 #: and the catalogue's impacts (a flat, a joint) push the rail down: their largest peaks are
 #: downward (t-rail_joint-1: 0.39 and 0.46). The figure: the mean of the UPDOWN_PEAKS largest
-#: upward peaks (≥ 10 ms apart) of the band-passed record over that of its downward ones. Above
-#: MAX_UPDOWN_RATIO on a rail channel in any passage → "unexplained", a sensor-side event. Set on
-#: the tuning set (t-, 31 single-cause and control cases, 62 passages: 0.39–1.26; t-loose_sensor-0:
-#: 1.07 and 1.47); checked on the seen sets (docs/diagnosis_world2.md "Sensor-side events").
+#: upward peaks (≥ 10 ms apart) of the band-passed record over that of its downward ones, its
+#: geometric mean over the passages (a mount's looseness lasts; one passage's five peaks are a
+#: random extreme: on cases without a loose mount one passage's ratio ranged 0.39–1.45, the
+#: mean 0.43–1.37). Above MAX_UPDOWN_RATIO on a rail channel → "unexplained", a sensor-side
+#: event. 1.4 was set on the tuning set (t-, 31 single-cause and control cases, one passage's
+#: ratio 0.39–1.26; t-loose_sensor-0: 1.07 and 1.47) for "any passage"; on the seen sets that
+#: rule called y-combined-0 (a joint behind a 120–400 Hz low-pass: 1.30 and 1.45) unexplained,
+#: so the mean over passages is taken (docs/diagnosis_world2.md "Sensor-side events": it misses
+#: t-loose_sensor-0, 1.25).
 #: Only on the rail: a voided sleeper slaps its ballast upward the same way (the sleeper channel's
 #: ratio reached 1.64 on t-hanging_sleeper-1 and 1.77 on t-combined-1), so on a sleeper channel
 #: the ratio is no sensor-side evidence. Sign: as the input states it (``--sign``); a channel given
@@ -348,20 +353,30 @@ def one_channel_bursts(ctx: Ctx, ext) -> list[dict]:
     axles = np.asarray(ri.fw.p.axles, float)
     # distance of the nearest axle from the sensor [m] (the first axle passes it at t_first)
     dmin = np.min(np.abs(v * (t[:, None] - ctx.t_first) - axles[None, :]), axis=1) if axles.size else np.full(n, np.inf)
+    return bursts_of({"sleeper": P[i], "rail": P[j]}, t, dmin, fs)
+
+
+def bursts_of(powers: dict, t, dmin, fs: float) -> list[dict]:
+    """One-channel bursts (BURST_*) from two channels' (measured, expected) BURST_WINDOW_S power
+    series ``powers`` {location: (pm, pe)} on the sample times ``t`` [s], with ``dmin`` the
+    nearest axle's distance from the sensor [m] per sample: the detection of
+    :func:`one_channel_bursts`, apart from the model."""
+    (la, (pa_, ea_)), (lb, (pb_, eb_)) = list(powers.items())[:2]
+    n = np.asarray(pa_).size
     edge = int(0.1 * fs)
     out = []
-    for a, b in ((i, j), (j, i)):
-        (pa, ea), (pb, eb) = P[a], P[b]
+    for loc, (pa, ea), (pb, eb) in ((la, (pa_, ea_), (pb_, eb_)), (lb, (pb_, eb_), (pa_, ea_))):
+        pa, ea, pb, eb = (np.asarray(q, float) for q in (pa, ea, pb, eb))
         ratio = 10 * np.log10((pa + 1e-30) / (pb + 1e-30))
         over = ratio - ndimage.median_filter(ratio, size=max(int(BURST_BASELINE_S * fs), 1), mode="nearest")
-        ex = 10 * np.log10((pa + 1e-30) / ea)
+        ex = 10 * np.log10((pa + 1e-30) / (ea + 1e-30))
         z = ex.copy()
         z[:edge] = -np.inf
         z[max(n - edge, 0):] = -np.inf
         pk, _ = signal.find_peaks(z, distance=max(int(0.03 * fs), 1))
         for k in pk[(ex[pk] > BURST_EXCESS_DB) & (over[pk] > BURST_CHANNEL_DB)]:
-            out.append({"channel_location": ctx.recs[a].fw.pa.location, "t_s": float(t[k]), "excess_db": float(ex[k]),
-                        "over_other_channel_db": float(over[k]), "other_excess_db": float(10 * np.log10((pb[k] + 1e-30) / eb[k])),
+            out.append({"channel_location": loc, "t_s": float(t[k]), "excess_db": float(ex[k]),
+                        "over_other_channel_db": float(over[k]), "other_excess_db": float(10 * np.log10((pb[k] + 1e-30) / (eb[k] + 1e-30))),
                         "nearest_axle_m": float(dmin[k])})
     return out
 
@@ -380,13 +395,13 @@ def sensor_side(ctxs, exts) -> tuple[list[dict], list[str]]:
         figs.append({"data": ctx.label, "bursts": bursts, "up_down_ratio": ud})
         quiet += [dict(b, data=ctx.label) for b in bursts if b["nearest_axle_m"] > BURST_QUIET_M]
     reasons = []
-    loose = [(f["data"], f["up_down_ratio"]["rail"]) for f in figs
-             if (f["up_down_ratio"].get("rail") or 0.0) > MAX_UPDOWN_RATIO]
-    if loose:
+    ud = [(f["data"], f["up_down_ratio"]["rail"]) for f in figs if f["up_down_ratio"].get("rail")]
+    gm = math.exp(float(np.mean([math.log(q) for _, q in ud]))) if ud else None
+    if gm is not None and gm > MAX_UPDOWN_RATIO:
         reasons.append(
-            "the rail channel's response is one-sided: its " + str(UPDOWN_PEAKS) + " largest upward peaks are "
-            + ", ".join(f"{q:.2f} times its largest downward ones ({lab})" for lab, q in loose)
-            + f" (limit {MAX_UPDOWN_RATIO:g}; a linear track's are alike, a flat's or a joint's impacts are downward): "
+            f"the rail channel's response is one-sided: its {UPDOWN_PEAKS} largest upward peaks are {gm:.2f} times its "
+            "largest downward ones (geometric mean over the passages: " + ", ".join(f"{lab} {q:.2f}" for lab, q in ud)
+            + f"; limit {MAX_UPDOWN_RATIO:g}; a linear track's are alike, a flat's or a joint's impacts are downward): "
             "the downward peaks are capped and the upward ones are landings — a sensor that lets go of the rail "
             "(a loose mount), not the track")
     if len(quiet) > MAX_SENSOR_BURSTS:
