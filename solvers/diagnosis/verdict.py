@@ -244,21 +244,25 @@ def wander_reasons(passages, f_min: float, f_max: float) -> list[str]:
 #:   (b) stands BURST_CHANNEL_DB above the running median (over BURST_BASELINE_S) of that
 #:       channel's power over the other channel's: the other sensor, at the same sleeper, did not
 #:       see it. 10 dB: on the 31 single-cause and control tuning cases (t-, nominal model),
-#:       every burst that passed (a) and lay at least BURST_QUIET_M from every axle stood < 10 dB
-#:       above the ratio's median except 5 (3 on t-wheel_flat-0, a 5.8 m/s passage aligned
-#:       without detector; 2 on t-unmodelled_resonance-1); on t-rattle-0's rail channel 13 of 17
-#:       stood above it (docs/diagnosis_world2.md "Sensor-side events").
-#: Counted where no axle is within BURST_QUIET_M of the sensor (the track's transfer between the
+#:       3 bursts at most per case passed (a) and (b) with no axle within BURST_QUIET_M
+#:       (t-unmodelled_resonance-2, t-wheel_flat-0: a 5.8 m/s passage aligned without detector);
+#:       on t-rattle-0's rail channel 13 (docs/diagnosis_world2.md "Sensor-side events").
+#: Counted where no axle is within BURST_QUIET_M of the sensor: the track's transfer between the
 #: two sensors changes as a wheel crosses the instrumented sleeper, within a sleeper spacing / v,
-#: faster than the ratio's median follows; 2 m: three sleeper spacings, where the surrogate's and
-#: the world's responses to a passing wheel have decayed by more than 10 dB in this band).
+#: faster than the ratio's median follows (at the axles the sleeper channel alone rose > 10 dB
+#: on controls: the surrogate's support is smeared, the world's discrete), and without a wheel
+#: detector the axle times come from an envelope alignment that missed by ~2 m on
+#: y-unmodelled_resonance-0 (8.7 m/s). 3 m: 4.6 sleeper spacings. 2 m had been chosen on the
+#: tuning set (the same counts there); on the seen sets it let y-unmodelled_resonance-0's
+#: misaligned at-axle bursts through (5 on the nominal model, 4 with its resonance), 3 m none.
 #: More than MAX_SENSOR_BURSTS over the data (all passages) → "unexplained", named as a sensor-side
-#: event; no catalogue cause is ranked above it (api.verdict_of).
+#: event; no catalogue cause is ranked above it (api.verdict_of). 4: above the tuning set's
+#: largest count without a rattle (3), below its rattle's (13).
 BURST_WINDOW_S = 0.004
 BURST_EXCESS_DB = 10.0
 BURST_CHANNEL_DB = 10.0
 BURST_BASELINE_S = 0.25
-BURST_QUIET_M = 2.0
+BURST_QUIET_M = 3.0
 MAX_SENSOR_BURSTS = 4
 
 
