@@ -85,6 +85,11 @@ def verdict_of(unexpl: dict, accepted: list, faults: list) -> tuple[dict, str, l
         unexpl = dict(unexpl, reasons=list(faults) + list(unexpl["reasons"]), unexplained=True, chain_faults=list(faults))
     verdict = "unexplained" if unexpl["unexplained"] else ("explained" if accepted else NONE)
     if unexpl.get("sensor_artefacts"):
+        # the sensor-side reasons first after the chain faults: they say why no cause is named
+        side = list(unexpl["sensor_artefacts"])
+        rest = [r for r in unexpl["reasons"] if r not in side]
+        n_fault = len(faults)
+        unexpl = dict(unexpl, reasons=rest[:n_fault] + side + rest[n_fault:])
         return unexpl, "unexplained", [UNEXPLAINED]
     ranked = [a["cause"] for a in accepted] or ([UNEXPLAINED] if verdict == "unexplained" else [NONE])
     return unexpl, verdict, ranked

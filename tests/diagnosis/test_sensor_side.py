@@ -146,9 +146,12 @@ def test_a_sensor_side_event_ranks_no_catalogue_cause():
     fitted; a chain fault alone (clipping) keeps the claimed cause first as before."""
     from solvers.diagnosis.api import _headline, verdict_of
     why = "the rail channel holds 9 short bursts …"
-    un = {"reasons": [why], "unexplained": True, "sensor_artefacts": [why]}
+    un = {"reasons": ["passage 0: 3 events the model has no energy for", why], "unexplained": True, "sensor_artefacts": [why]}
     u, v, ranked = verdict_of(un, [{"cause": "wheel_flat"}], [])
     assert (v, ranked) == ("unexplained", ["unexplained"])
+    assert u["reasons"][0] == why and len(u["reasons"]) == 2     # the sensor-side reason first
+    u2 = verdict_of(un, [{"cause": "wheel_flat"}], ["clips"])[0]
+    assert u2["reasons"][:2] == ["clips", why]                    # after the chain faults
     h = _headline(v, [{"cause": "wheel_flat"}], u["reasons"], [], True)
     assert h.startswith("Unexplained") and "wheel_flat fitted, not claimed" in h and why in h
     fine = {"reasons": [], "unexplained": False}
