@@ -281,14 +281,21 @@ MAX_SENSOR_BURSTS = 4
 #: event. 1.4 was set on the tuning set (t-, 31 single-cause and control cases, one passage's
 #: ratio 0.39–1.26; t-loose_sensor-0: 1.07 and 1.47) for "any passage"; on the seen sets that
 #: rule called y-combined-0 (a joint behind a 120–400 Hz low-pass: 1.30 and 1.45) unexplained,
-#: so the mean over passages is taken (docs/diagnosis_world2.md "Sensor-side events": it misses
-#: t-loose_sensor-0, 1.25).
+#: so the mean over passages is taken (docs/diagnosis_world2.md "Sensor-side events"; alone it
+#: misses t-loose_sensor-0, 1.25, and y-loose_sensor-0, 1.13: the landings rule below finds both).
 #: Only on the rail: a voided sleeper slaps its ballast upward the same way (the sleeper channel's
 #: ratio reached 1.64 on t-hanging_sleeper-1 and 1.77 on t-combined-1), so on a sleeper channel
 #: the ratio is no sensor-side evidence. Sign: as the input states it (``--sign``); a channel given
 #: with the wrong sign turns a joint's downward impacts into upward ones.
+#: Or, in one passage, a ratio above MAX_UPDOWN_RATIO with at least LOOSE_MIN_LANDINGS one-channel
+#: bursts on the rail channel within BURST_QUIET_M of an axle: the landings, rail-only impacts
+#: at the loudest moments (a looseness that lets go in one passage only, its hold above the
+#: other's peaks). 3: on the tuning set's cases without a loose mount a passage held at most 1
+#: such burst on its rail channel, t-loose_sensor-0 4 and 3; on the seen sets at most 2
+#: (y-unmodelled_resonance-0, ratio 1.06).
 UPDOWN_PEAKS = 5
 MAX_UPDOWN_RATIO = 1.4
+LOOSE_MIN_LANDINGS = 3
 
 
 def up_down_ratio(x, fs: float) -> float | None:
@@ -303,6 +310,26 @@ def up_down_ratio(x, fs: float) -> float | None:
     hi = float(np.mean(np.sort(x[up])[::-1][:UPDOWN_PEAKS]))
     lo = float(np.mean(np.sort(-x[dn])[::-1][:UPDOWN_PEAKS]))
     return hi / lo if lo > 0 else None
+
+
+def loose_mount(ud: list[tuple[str, float]], landings: dict) -> str:
+    """The loose-mount reason ("" when none holds) from the rail channel's up/down ratio per data
+    set ``ud`` [(label, ratio)] and its rail-only bursts at the axles per data set ``landings``
+    {label: count}: the geometric mean of the ratios above MAX_UPDOWN_RATIO, or one data set's
+    ratio above it with at least LOOSE_MIN_LANDINGS landings."""
+    if not ud:
+        return ""
+    gm = math.exp(float(np.mean([math.log(q) for _, q in ud])))
+    one = [(lab, q, landings.get(lab, 0)) for lab, q in ud if q > MAX_UPDOWN_RATIO and landings.get(lab, 0) >= LOOSE_MIN_LANDINGS]
+    if not (gm > MAX_UPDOWN_RATIO or one):
+        return ""
+    why = (f"{gm:.2f} times its largest downward ones (geometric mean over the passages: "
+           + ", ".join(f"{lab} {q:.2f}" for lab, q in ud) + f"; limit {MAX_UPDOWN_RATIO:g})") if gm > MAX_UPDOWN_RATIO else (
+        "; ".join(f"{q:.2f} times its largest downward ones in {lab}, with {n} rail-only bursts at the axles there "
+                  f"(limits {MAX_UPDOWN_RATIO:g} and {LOOSE_MIN_LANDINGS})" for lab, q, n in one))
+    return (f"the rail channel's response is one-sided: its {UPDOWN_PEAKS} largest upward peaks are {why} "
+            "— a linear track's are alike, a flat's or a joint's impacts are downward: the downward peaks are capped "
+            "and the upward ones are landings, a sensor that lets go of the rail (a loose mount), not the track")
 
 
 def _hp_powers(ctx: Ctx, ext) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -400,24 +427,11 @@ def sensor_side(ctxs, exts) -> tuple[list[dict], list[str]]:
         quiet += [dict(b, data=ctx.label) for b in bursts if b["nearest_axle_m"] > BURST_QUIET_M]
     reasons = []
     ud = [(f["data"], f["up_down_ratio"]["rail"]) for f in figs if f["up_down_ratio"].get("rail")]
-    gm = math.exp(float(np.mean([math.log(q) for _, q in ud]))) if ud else None
-    if gm is not None and gm > MAX_UPDOWN_RATIO:
-        reasons.append(
-            f"the rail channel's response is one-sided: its {UPDOWN_PEAKS} largest upward peaks are {gm:.2f} times its "
-            "largest downward ones (geometric mean over the passages: " + ", ".join(f"{lab} {q:.2f}" for lab, q in ud)
-            + f"; limit {MAX_UPDOWN_RATIO:g}; a linear track's are alike, a flat's or a joint's impacts are downward): "
-            "the downward peaks are capped and the upward ones are landings — a sensor that lets go of the rail "
-            "(a loose mount), not the track")
-    if len(quiet) > MAX_SENSOR_BURSTS:
-        by = {}
-        for b in quiet:
-            by.setdefault(b["channel_location"], []).append(b)
-        for loc, bs in sorted(by.items(), key=lambda kv: -len(kv[1])):
-            ts = ", ".join(f"{b['data']} {b['t_s']:.2f} s" for b in bs[:5])
-            reasons.append(
-                f"the {loc} channel holds {len(bs)} short bursts (of {len(quiet)} over the data; limit {MAX_SENSOR_BURSTS}) "
-                f"with no axle within {BURST_QUIET_M:g} m of the sensor, each > {BURST_EXCESS_DB:g} dB above the model's "
-                f"expected power above {IMPACT_HP_HZ:g} Hz and > {BURST_CHANNEL_DB:g} dB above the other channel's usual "
-                f"share (at {ts}{' …' if len(bs) > 5 else ''}): the other sensor at the same sleeper did not see them, so "
-                "the track did not make them — a sensor-side event (a rattling cable or connector, a loose mount)")
+    landings = {f["data"]: sum(1 for b in f["bursts"] if b["channel_location"] == "rail" and b["nearest_axle_m"] <= BURST_QUIET_M)
+                for f in figs}
+    for f in figs:
+        f["rail_landings"] = landings[f["data"]]
+    why = loose_mount(ud, landings)
+    if why:
+        reasons.append(why)
     return figs, reasons

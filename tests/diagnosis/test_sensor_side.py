@@ -156,3 +156,17 @@ def test_a_sensor_side_event_ranks_no_catalogue_cause():
     assert h.startswith("Unexplained") and "wheel_flat fitted, not claimed" in h and why in h
     fine = {"reasons": [], "unexplained": False}
     assert verdict_of(fine, [{"cause": "wheel_flat"}], ["clips"])[1:] == ("unexplained", ["wheel_flat"])
+
+
+def test_the_loose_mount_rule_on_the_measured_figures():
+    """The rule on the figures measured on world 2 (docs/diagnosis_world2.md "Sensor-side events"):
+    a joint behind a low-pass (y-combined-0: 1.30 / 1.45, no landings) is no loose mount; a mount
+    loose in both passages (h-loose_sensor-0: 1.59 / 1.72) is, by the mean; one loose in one
+    passage is, by that passage's landings (y-loose_sensor-0: 1.63 with 4, 0.79 with 0)."""
+    from solvers.diagnosis.verdict import loose_mount
+    assert loose_mount([("passage 0", 1.30), ("passage 1", 1.45)], {"passage 0": 0, "passage 1": 0}) == ""
+    assert "1.65 times" in loose_mount([("passage 0", 1.59), ("passage 1", 1.72)], {})
+    why = loose_mount([("passage 0", 1.63), ("passage 1", 0.79)], {"passage 0": 4, "passage 1": 0})
+    assert "in passage 0, with 4 rail-only bursts" in why and "loose mount" in why
+    assert loose_mount([("passage 0", 1.63), ("passage 1", 0.79)], {"passage 0": 2, "passage 1": 0}) == ""
+    assert loose_mount([], {}) == ""
