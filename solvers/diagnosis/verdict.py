@@ -277,7 +277,7 @@ MAX_SENSOR_BURSTS = 4
 #: upward peaks (≥ 10 ms apart) of the band-passed record over that of its downward ones, its
 #: geometric mean over the passages (a mount's looseness lasts; one passage's five peaks are a
 #: random extreme: on cases without a loose mount one passage's ratio ranged 0.39–1.45, the
-#: mean 0.43–1.37). Above MAX_UPDOWN_RATIO on a rail channel → "unexplained", a sensor-side
+#: mean 0.42–1.37). Above MAX_UPDOWN_RATIO on a rail channel → "unexplained", a sensor-side
 #: event. 1.4 was set on the tuning set (t-, 31 single-cause and control cases, one passage's
 #: ratio 0.39–1.26; t-loose_sensor-0: 1.07 and 1.47) for "any passage"; on the seen sets that
 #: rule called y-combined-0 (a joint behind a 120–400 Hz low-pass: 1.30 and 1.45) unexplained,
