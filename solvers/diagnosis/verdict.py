@@ -1,24 +1,31 @@
 """The verdict: does the model (nominal or extended) explain the measurement, and if not, why not.
 
 Three physical tests (:func:`assess`): the band-level residual after the roughness fit, the
-plausibility of the roughness the fit needs, and events (energy the model has no account of).
-Thresholds and their reasons: docs/diagnosis.md "Verdict".
+plausibility of the roughness the fit needs, and events (energy the model has no account of);
+and the sensor-side tests (:func:`sensor_side`: bursts one sensor recorded and the other at the
+same sleeper did not, a rail channel's one-sided response), whose reasons name no catalogue cause.
+Thresholds and their reasons: docs/diagnosis.md "Verdict", docs/diagnosis_world2.md "Sensor-side events".
 """
 from __future__ import annotations
 
 import math
-
-import numpy as np
-from scipy import signal
-
 from dataclasses import replace
 
-from scipy import ndimage
+import numpy as np
+from scipy import ndimage, signal
 from scipy.signal import sosfiltfilt
 
-from solvers.diagnosis.context import (IMPACT_HP_HZ, MAX_IMPLAUSIBLE_SHARE, N_ROUGH, ROUGH_SEED, Ctx, expected_power,
-                                       fit_roughness, plausible_roughness_db, shape_from)
-
+from solvers.diagnosis.context import (
+    IMPACT_HP_HZ,
+    MAX_IMPLAUSIBLE_SHARE,
+    N_ROUGH,
+    ROUGH_SEED,
+    Ctx,
+    expected_power,
+    fit_roughness,
+    plausible_roughness_db,
+    shape_from,
+)
 
 #: Verdict thresholds (docs/diagnosis.md "Verdict"). An event is a 50 ms window whose
 #: measured power exceeds the model's expected power (deterministic part + the fitted random
@@ -240,12 +247,13 @@ def wander_reasons(passages, f_min: float, f_max: float) -> list[str]:
 #:   (a) exceeds the final model's expected power there (deterministic response + the fitted
 #:       random roughness's expectation + the record's quiet floor, as context.impulses) by
 #:       BURST_EXCESS_DB — energy the model has no account of; a 4 ms window of a > 150 Hz band
-#:       has ~7 degrees of freedom: a 10 dB chance excess has a probability of order 1e-7; and
+#:       has ~7 degrees of freedom or more: a 10 dB chance excess has a probability far below
+#:       1e-6 per window (context.IMPULSE_DB: 8 dB ~ 1e-6); and
 #:   (b) stands BURST_CHANNEL_DB above the running median (over BURST_BASELINE_S) of that
 #:       channel's power over the other channel's: the other sensor, at the same sleeper, did not
 #:       see it. 10 dB: on the 31 single-cause and control tuning cases (t-, nominal model),
 #:       3 bursts at most per case passed (a) and (b) with no axle within BURST_QUIET_M
-#:       (t-unmodelled_resonance-2, t-wheel_flat-0: a 5.8 m/s passage aligned without detector);
+#:       (t-unmodelled_resonance-2; t-wheel_flat-0, a 5.8 m/s passage aligned without detector, 2);
 #:       on t-rattle-0's rail channel 13 (docs/diagnosis_world2.md "Sensor-side events").
 #: Counted where no axle is within BURST_QUIET_M of the sensor: the track's transfer between the
 #: two sensors changes as a wheel crosses the instrumented sleeper, within a sleeper spacing / v,

@@ -11,8 +11,15 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
-from solvers.diagnosis.verdict import (BURST_CHANNEL_DB, BURST_EXCESS_DB, BURST_QUIET_M, MAX_SENSOR_BURSTS,
-                                       MAX_UPDOWN_RATIO, bursts_of, up_down_ratio)
+from solvers.diagnosis.verdict import (
+    BURST_CHANNEL_DB,
+    BURST_EXCESS_DB,
+    BURST_QUIET_M,
+    MAX_SENSOR_BURSTS,
+    MAX_UPDOWN_RATIO,
+    bursts_of,
+    up_down_ratio,
+)
 
 FS = 5000.0
 V, T_FIRST, N = 20.0, 1.0, int(4.0 * FS)
@@ -122,7 +129,7 @@ def test_up_down_ratio_of_a_linear_response_and_of_a_mount_that_lets_go():
     alike; a downward impact train (a flat or joint pushes the rail down) is below 1; a sensor
     that cannot follow a downward acceleration beyond its hold (capped) and lands upward on its
     seat has upward peaks well above its downward ones."""
-    rail, _, env = _track(5)
+    rail, _, _ = _track(5)
     assert abs(up_down_ratio(rail, FS) - 1.0) < 0.25
     hits = np.zeros(N)
     for tc in T_FIRST + AXLES / V:
