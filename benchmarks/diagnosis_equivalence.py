@@ -13,7 +13,8 @@ tests/diagnosis/test_diagnosis.py (``w1:<cause>``: the hidden parameters ``draw`
 cause with PARAM_SEED, one round, speeds 18 and 24 m/s). What is compared: every round's rows in
 their ranked order (cause, claimed, claim basis, every gain, misfit, parameter, 1-σ, extension,
 reason string) and round 0's evidence; numbers to ``--rtol`` relative (absolute 1e-12 for
-values near zero), strings and booleans exactly. Only the rows' ``seconds`` are left out.
+values near zero), strings and booleans exactly. Only wall-clock timings (keys ``seconds``,
+``*_seconds``) are left out.
 Each case also prints its CPU seconds (``time.process_time``: the machine is shared).
 """
 from __future__ import annotations
@@ -34,13 +35,17 @@ sys.path.insert(0, str(ROOT))
 
 DEFAULT_CASES = ("t-layer_damping-1,t-corrugation-0,t-hanging_sleeper-0,t-wheel_flat-0,"
                  "t-sensor_bandwidth-0,w1:unmodelled_resonance")
-SKIP_KEYS = {"seconds"}
+
+
+def _timing(key) -> bool:
+    """Keys of wall-clock timings (a row's 'seconds', 'agreement_seconds'): not results."""
+    return isinstance(key, str) and (key == "seconds" or key.endswith("_seconds"))
 
 
 def jsonable(x):
     """A JSON tree of the result (numpy arrays as lists, dataclasses as dicts)."""
     if isinstance(x, dict):
-        return {str(k): jsonable(v) for k, v in x.items() if k not in SKIP_KEYS}
+        return {str(k): jsonable(v) for k, v in x.items() if not _timing(k)}
     if isinstance(x, (list, tuple)):
         return [jsonable(v) for v in x]
     if is_dataclass(x) and not isinstance(x, type):
@@ -101,7 +106,7 @@ def compare(a, b, rtol, path="", out=None, worst=None):
     difference of any number."""
     out = [] if out is None else out
     if isinstance(a, dict) and isinstance(b, dict):
-        for k in sorted(set(a) | set(b)):
+        for k in sorted(k for k in set(a) | set(b) if not _timing(k)):
             if k not in a or k not in b:
                 out.append(f"{path}/{k}: only in {'old' if k in a else 'new'}")
                 continue

@@ -10,6 +10,7 @@ Method: docs/diagnosis.md.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -18,7 +19,7 @@ from scipy import signal
 
 from solvers import signals
 from solvers.diagnosis.inputs import DiagnosisInput
-from solvers.diagnosis.model import Extension, Forward, Passage, chain_response, params_from
+from solvers.diagnosis.model import Extension, Forward, Passage, _lru_get, _lru_put, chain_response, params_from
 
 _ZI: dict = {}
 
@@ -126,9 +127,18 @@ def _band_power(P, f, bands):
     return out
 
 
+@functools.lru_cache(maxsize=16)
+def _hann(n: int) -> np.ndarray:
+    """``np.hanning(n)``, read-only and cached by length (the periodogram of every model run
+    built it again)."""
+    w = np.hanning(n)
+    w.setflags(write=False)
+    return w
+
+
 def _periodogram(x, fs):
     """Hann-windowed periodogram (f [Hz], |X|² [arbitrary, consistent])."""
-    w = np.hanning(x.size)
+    w = _hann(x.size)
     return np.fft.rfftfreq(x.size, 1 / fs), np.abs(np.fft.rfft(x * w)) ** 2
 
 
@@ -144,6 +154,11 @@ def _chain_gain2(f, ext: Extension, location: str | None = None):
     return np.abs(chain_response(f, ext, location)) ** 2
 
 
+#: Entries of a record's cache of spectra (least-recently-used beyond it; a clear-all at 200
+#: also dropped the measured levels and every misfit's entry in the middle of a fit).
+RECORD_CACHE = 200
+
+
 def _measured_levels(r, ctx):
     key = ("Lm", ctx.i0, ctx.i1)
     if key not in r.cache:
@@ -155,12 +170,12 @@ def _model_levels(r, ctx, ext: Extension):
     """Model band levels; the chain factors are applied to the cached pre-chain spectrum."""
     pre = replace(ext, sensor_fc=None, resonance=None)
     key = ("P", ctx.i0, ctx.i1, repr(pre))
-    if key not in r.cache:
-        if len(r.cache) > 200:
-            r.cache.clear()
+    fP = _lru_get(r.cache, key)
+    if fP is None:
         sim_bp = sosfiltfilt(r.sos, r.fw.run(pre))
-        r.cache[key] = _periodogram(sim_bp[ctx.i0:ctx.i1], r.fs)
-    f, P = r.cache[key]
+        fP = _periodogram(sim_bp[ctx.i0:ctx.i1], r.fs)
+        _lru_put(r.cache, key, fP, RECORD_CACHE)
+    f, P = fP
     if ext.sensor_fc is not None or ext.resonance is not None:
         P = P * _chain_gain2(f, ext, r.fw.pa.location)
     return 10 * np.log10(_band_power(P, f, r.bands) + 1e-30)
@@ -199,17 +214,17 @@ def _white_power(r, ctx, ext: Extension):
     pre = Extension(speed=ext.speed, t_first=ext.t_first, ballast_factor=ext.ballast_factor,
                     damping_factor=ext.damping_factor, unsprung_factor=ext.unsprung_factor)
     key = ("W", ctx.i0, ctx.i1, repr(pre))
-    if key not in r.cache:
-        if len(r.cache) > 200:
-            r.cache.clear()
+    out = _lru_get(r.cache, key)
+    if out is None:
         P = 0.0
         for k in range(N_ROUGH):
             a = sosfiltfilt(r.sos, r.fw.random_run(pre, ROUGH_SEED + k))
             f, Pk = _periodogram(a[ctx.i0:ctx.i1], r.fs)
             P = P + Pk / N_ROUGH
         v = ext.speed if ext.speed is not None else ctx.speed
-        r.cache[key] = (f, P * r.rand_weight(f / v))
-    return r.cache[key]
+        out = (f, P * r.rand_weight(f / v))
+        _lru_put(r.cache, key, out, RECORD_CACHE)
+    return out
 
 
 def _band_terms(r, ctx, ext: Extension):
@@ -239,6 +254,26 @@ def fit_roughness(ctx: Ctx, ext: Extension, use_partner: bool = True) -> dict:
     Returns {'levels': per-record model band levels [dB], 'resid': per-record residuals [dB],
     'kappa', 'log_s' (knots), 'S_band': per-record roughness PSD at the band centres [m³]}.
     """
+    # the same fit is asked for again and again (a cause's 'before' misfits, the spectrum and
+    # transfer views of one model, the partner's fit inside every fit of the other data set):
+    # memoised on the first record, keyed by everything it reads (the records, the window,
+    # the speed, the model, the partner); its arrays read-only, so that no caller changes it
+    pr = ctx.partner if use_partner else None
+    key = ("RF", tuple(map(id, ctx.recs)), ctx.i0, ctx.i1, ctx.speed, repr(ext),
+           None if pr is None else (tuple(map(id, pr.recs)), pr.i0, pr.i1, pr.speed))
+    r0 = ctx.recs[0]
+    out = _lru_get(r0.cache, key)
+    if out is None:
+        out = _fit_roughness(ctx, ext, use_partner)
+        for v in out.values():
+            for a in (v if isinstance(v, list) else [v]):
+                a.setflags(write=False)
+        _lru_put(r0.cache, key, out, RECORD_CACHE)
+    return {k: (list(v) if isinstance(v, list) else v) for k, v in out.items()}
+
+
+def _fit_roughness(ctx: Ctx, ext: Extension, use_partner: bool) -> dict:
+    """:func:`fit_roughness` (not memoised)."""
     from solvers.diagnosis.model import S_WHITE
     v = ext.speed if ext.speed is not None else ctx.speed
     terms = [_band_terms(r, ctx, ext) for r in ctx.recs]

@@ -467,6 +467,30 @@ def irregularity(p: Params, pa: Passage, ext: Extension, X: np.ndarray, k: int, 
     return r
 
 
+#: Entries of each of :class:`Forward`'s geometry caches (least-recently-used; a geometry of a
+#: 30 k-sample record holds ~2 MB), and of its cache of base responses and white-roughness spectra.
+GEOMETRY_CACHE = 32
+BASE_CACHE = 64
+
+
+_BANDS_ON: dict = {}
+
+
+def _lru_get(cache: dict, key):
+    """cache[key] (None if absent), marked as the most recently used (dicts keep their order)."""
+    v = cache.pop(key, None)
+    if v is not None:
+        cache[key] = v
+    return v
+
+
+def _lru_put(cache: dict, key, value, size: int):
+    """cache[key] = value, the least recently used entries dropped beyond ``size``."""
+    cache[key] = value
+    while len(cache) > size:
+        del cache[next(iter(cache))]
+
+
 class Forward:
     """Forward model of one passage with caches for the repeated runs of a fit.
 
@@ -477,11 +501,15 @@ class Forward:
     def __init__(self, p: Params, pa: Passage):
         self.p, self.pa = p, pa
         self._geo: dict = {}
+        self._geo_track: dict = {}
+        self._geo_kin: dict = {}
         self._base: dict = {}
+        self._rail_cache: dict = {}
+        self._static_cache: dict = {}
         n = pa.n
         self.pad = int(2 ** math.ceil(math.log2(n + int(0.5 * pa.fs))))
         self.f = np.fft.rfftfreq(self.pad, 1 / pa.fs)
-        self.B = _bands(self.f)
+        self.B = self._bands_on(self.pad, self.f)
         taper = np.ones(self.pad)
         nt = max(int(0.05 * pa.fs), 2)
         taper[n:] = 0.0
@@ -501,12 +529,39 @@ class Forward:
         irregularity is not cut by the taper at the record's start). One wheel's band signals
         instead of one per wheel: the cost of a run drops by about the number of axles over two.
         Wheel-borne defects (flats) keep the per-wheel path.
+
+        Three caches, each keyed by what its part depends on (least-recently-used, bounded:
+        a factor scan of a fit visits more than the 8 geometries a clear-at-8 cache held, and
+        then rebuilt them all): the kinematics (speed, first-axle time: grids, wheel positions,
+        taper, axle comb), the track (+ ballast and damping factors: spatial-factor table, band
+        plan, quasi-static term) and the contact–track filter (+ unsprung factor). The parts
+        are computed by the same operations as before, so the same numbers; an unsprung-mass
+        scan now rebuilds only the filter.
         """
         v = ext.speed if ext.speed is not None else self.pa.speed
         t_first = ext.t_first if ext.t_first is not None else self.pa.t_first
         key = (v, t_first, ext.ballast_factor, ext.damping_factor, ext.unsprung_factor)
-        if key in self._geo:
-            return self._geo[key]
+        g = _lru_get(self._geo, key)
+        if g is not None:
+            return g
+        tkey = key[:4]
+        tr = _lru_get(self._geo_track, tkey)
+        if tr is None:
+            tr = self._track_geometry(v, t_first, ext)
+            _lru_put(self._geo_track, tkey, tr, GEOMETRY_CACHE)
+        g = dict(tr)
+        g["H"] = self._filter(tr["f_e"], ext, tr)
+        g["ext"] = ext
+        g["W"] = tr["W"]                  # wheels' spatial factors: shared (no filter in them)
+        _lru_put(self._geo, key, g, GEOMETRY_CACHE)
+        return g
+
+    def _kinematics(self, v: float, t_first: float):
+        """The parts of the geometry that depend on speed and first-axle time only (cached)."""
+        key = (v, t_first)
+        k = _lru_get(self._geo_kin, key)
+        if k is not None:
+            return k
         p, pa = self.p, self.pa
         fs, n = pa.fs, pa.n
         taus = np.asarray(p.axles, float) / v
@@ -516,11 +571,6 @@ class Forward:
         while pad_e % 2:
             pad_e = next_fast_len(pad_e + 1)
         f_e = np.fft.rfftfreq(pad_e, 1 / fs)
-        fb = np.asarray(BAND_CENTRES_HZ)
-        lam_b, dec_b = wave_scales(p, 2 * np.pi * fb, ext)
-        alpha0, lam0, rho0 = track_terms(p, np.array([0.0]), ext)
-        dec0 = float(wave_scales(p, np.array([0.0]), ext)[1][0])
-        stat = float(np.real(alpha0[0] * (rho0[0] if pa.location == "sleeper" else 1.0)))
         xs = [v * (self.t - (t_first + d / v)) for d in p.axles]
         t_e = pa.t0 - m0 / fs + np.arange(pad_e) / fs
         x0e = v * (t_e - t_first)
@@ -529,45 +579,74 @@ class Forward:
         # (1.6 kHz, |λ| ≈ 6 /m) then has a linear-interpolation error below (λ h)²/8 ≈ 5e-4
         dx = max(v / fs, 0.01)
         xmax = max(float(np.max(np.abs(x0e))), max(float(np.max(np.abs(x))) for x in xs)) + 2 * dx
+        taper = np.zeros(pad_e)
+        taper[:n_e] = 1.0
+        nt = max(int(0.05 * fs), 2)
+        taper[n_e - nt:n_e] = 0.5 * (1 + np.cos(np.pi * np.arange(nt) / nt))
+        taper[:nt] *= 0.5 * (1 - np.cos(np.pi * np.arange(nt) / nt))
+        k = {"x": xs, "dx": dx, "xmax": xmax, "t_first": t_first, "m0": m0, "n_e": n_e, "pad_e": pad_e, "f_e": f_e,
+             "x0e": x0e, "taper_e": taper, "B_e": self._bands_on(pad_e, f_e), "v": v,
+             "comb": np.exp(-2j * np.pi * f_e[:, None] * taus[None, :]).sum(axis=1)}
+        _lru_put(self._geo_kin, key, k, GEOMETRY_CACHE)
+        return k
+
+    def _static_shapes(self, kin, t_first, ext: Extension, lam0):
+        """Per wheel, Re N(x_k(t), 0): the static deflection shape at every sample (cached by
+        speed, first-axle time and ballast factor: at ω = 0 the support is k_p, k_b without
+        damping, so the damping factor does not enter; computed elementwise, so the samples a
+        geometry keeps, |x| < x_cut, are the numbers it computed on them alone before)."""
+        key = (kin["v"], t_first, ext.ballast_factor)
+        out = _lru_get(self._static_cache, key)
+        if out is not None:
+            return out
+        p = self.p
+        l0 = complex(lam0[0])
+        l0 = l0.real if abs(l0.imag) < 1e-12 * abs(l0) else l0   # real at ω = 0: real arithmetic
+        out = [np.real(rail_shape(p, np.zeros(1), ext, x) if math.isfinite(p.kGA) else shape(l0, x))
+               for x in kin["x"]]
+        _lru_put(self._static_cache, key, out, 8)
+        return out
+
+    def _track_geometry(self, v: float, t_first: float, ext: Extension):
+        """The geometry without the contact–track filter: kinematics and the track factors'
+        spatial-factor table, band plan and quasi-static term."""
+        p, pa = self.p, self.pa
+        fs = pa.fs
+        kin = self._kinematics(v, t_first)
+        xs, dx, xmax, x0e, pad_e = kin["x"], kin["dx"], kin["xmax"], kin["x0e"], kin["pad_e"]
+        fb = np.asarray(BAND_CENTRES_HZ)
+        lam_b, dec_b = wave_scales(p, 2 * np.pi * fb, ext)
+        alpha0, lam0, rho0 = track_terms(p, np.array([0.0]), ext)
+        dec0 = float(wave_scales(p, np.array([0.0]), ext)[1][0])
+        stat = float(np.real(alpha0[0] * (rho0[0] if pa.location == "sleeper" else 1.0)))
         # beyond |x| = ln(1e7)/min Re λ every band's |N| < 1e-7 (N ~ e^{−Re λ |x|}): the table
         # stops there and N is zero beyond (a passage's far wheels cost nothing)
         x_cut = math.log(1e7) / max(min(float(np.min(dec_b)), dec0), 1e-6)
         xt = np.arange(0.0, min(xmax, x_cut) + 2 * dx, dx)
         T = rail_shape(p, 2 * np.pi * fb[:, None], ext, xt[None, :]).astype(np.complex64)
         u_qs = np.zeros(self.pad)
-        l0 = complex(lam0[0])
-        l0 = l0.real if abs(l0.imag) < 1e-12 * abs(l0) else l0   # real at ω = 0: real arithmetic
-        for x in xs:
-            near = np.abs(x) < x_cut
-            u_qs[near] += p.Q * stat * np.real(rail_shape(p, np.zeros(1), ext, x[near]) if math.isfinite(p.kGA)
-                                                else shape(l0, x[near]))
-        taper = np.zeros(pad_e)
-        taper[:n_e] = 1.0
-        nt = max(int(0.05 * fs), 2)
-        taper[n_e - nt:n_e] = 0.5 * (1 + np.cos(np.pi * np.arange(nt) / nt))
-        taper[:nt] *= 0.5 * (1 - np.cos(np.pi * np.arange(nt) / nt))
-        g = {"x": xs, "T": T, "dx": dx, "W": {}, "H": self._filter(f_e, ext), "u_qs": u_qs,
-             "support": support_irregularity(p, ext.ballast_factor),
-             "m0": m0, "n_e": n_e, "pad_e": pad_e, "f_e": f_e, "x0e": x0e, "taper_e": taper,
-             "B_e": self._bands_on(pad_e, f_e), "lam_b": lam_b, "v": v,
-             "ext": ext, "comb": np.exp(-2j * np.pi * f_e[:, None] * taus[None, :]).sum(axis=1)}
+        for S, near in zip(self._static_shapes(kin, t_first, ext, lam0), (np.abs(x) < x_cut for x in xs)):
+            u_qs[near] += p.Q * stat * S[near]
+        g = dict(kin)
+        g.update({"T": T, "W": {}, "u_qs": u_qs, "support": support_irregularity(p, ext.ballast_factor),
+                  "lam_b": lam_b})
         g["C"] = BAND_MARGIN_C if not math.isfinite(p.kGA) else BAND_MARGIN_C_SHEAR
         g["C_wheel"] = BAND_MARGIN_C if not math.isfinite(p.kGA) else BAND_MARGIN_C_SHEAR_WHEEL
         g["plan_e"] = _band_plan(g["B_e"], pad_e, fs, v, lam_b, g["C"])
         g["W0"] = _plan_W(g["plan_e"], T, dx, x0e[0], v / fs, pad_e)
-        if len(self._geo) > 8:
-            self._geo.clear()
-        self._geo[key] = g
         return g
 
     def _bands_on(self, pad, f):
-        """Band weights on an FFT grid of ``pad`` points (cached by length)."""
-        c = self.__dict__.setdefault("_band_cache", {})
-        if pad not in c:
-            if len(c) > 8:
-                c.clear()
-            c[pad] = _bands(f)
-        return c[pad]
+        """Band weights on the FFT grid ``f`` of ``pad`` points at this passage's rate (cached
+        by length and rate, for every Forward: the channels of a passage share their grids,
+        and a speed scan's grids were rebuilt, 18 ms each, after every 8)."""
+        key = (pad, float(self.pa.fs))
+        B = _lru_get(_BANDS_ON, key)
+        if B is None:
+            B = _bands(f)
+            B.setflags(write=False)
+            _lru_put(_BANDS_ON, key, B, 16)
+        return B
 
     @staticmethod
     def _table(T, dx, x):
@@ -590,19 +669,30 @@ class Forward:
         """Spatial factor of wheel k at the band signals' own rates (per-wheel path, cached)."""
         key = ("banded", k)
         if key not in g["W"]:
-            if "plan" not in g:
-                g["plan"] = _band_plan(self.B, self.pad, self.pa.fs, g["v"], g["lam_b"], g["C_wheel"])
             x = g["x"][k]
-            g["W"][key] = _plan_W(g["plan"], g["T"], g["dx"], x[0], g["v"] / self.pa.fs, self.pad)
+            g["W"][key] = _plan_W(self._wheel_plan(g), g["T"], g["dx"], x[0], g["v"] / self.pa.fs, self.pad)
         return g["W"][key]
+
+    def _wheel_plan(self, g):
+        """Band plan of the per-wheel path (record grid; cached with the wheels' spatial
+        factors, which the geometries of one track share)."""
+        if "plan" not in g["W"]:
+            g["W"]["plan"] = _band_plan(self.B, self.pad, self.pa.fs, g["v"], g["lam_b"], g["C_wheel"])
+        return g["W"]["plan"]
 
     def _rail_spectrum(self, g, r0):
         """Spectrum on the extended grid of the response to a rail-fixed irregularity r0 [m]
         under the first wheel (extended record, mean removed, tapered)."""
+        return self._rail_rfft(g, r0) * g["H"]
+
+    @staticmethod
+    def _rail_rfft(g, r0):
+        """rfft of the extended, mean-removed, tapered irregularity r0 (:meth:`_rail_spectrum`
+        before the contact–track filter: it depends on the kinematics only)."""
         n_e = g["n_e"]
         r = np.zeros(g["pad_e"])
         r[:n_e] = r0[:n_e] - np.mean(r0[:n_e])
-        return np.fft.rfft(r * g["taper_e"]) * g["H"]
+        return np.fft.rfft(r * g["taper_e"])
 
     def _comb_response(self, g, G_e):
         """Padded record-grid response Σ_k y_0(t − τ_k) of the first wheel's response spectrum
@@ -617,11 +707,25 @@ class Forward:
         p, pa, n = self.p, self.pa, self.pa.n
         a = np.zeros(self.pad)
         rail_ext = replace(ext, flats=())
-        X0 = pa.sensor_x + g["x0e"]
-        r0 = irregularity(p, pa if profile else replace(pa, profile_x=None), rail_ext, X0, 0,
-                          support=g["support"] if profile else None)
-        if np.any(r0[:g["n_e"]]):
-            a += self._comb_response(g, self._rail_spectrum(g, r0))
+        if profile and not ext.joints and not ext.corrugation:
+            # the base model's irregularity (profile and sleeper passing) depends on the
+            # kinematics and the ballast factor only: its spectrum before the filter is cached
+            # (a damping or unsprung-mass scan asked for the same one at every trial)
+            key = (g["v"], g["t_first"], ext.ballast_factor)
+            R = _lru_get(self._rail_cache, key)
+            if R is None:
+                X0 = pa.sensor_x + g["x0e"]
+                r0 = irregularity(p, pa, rail_ext, X0, 0, support=g["support"])
+                R = self._rail_rfft(g, r0) if np.any(r0[:g["n_e"]]) else False
+                _lru_put(self._rail_cache, key, R, GEOMETRY_CACHE)
+            if R is not False:
+                a += self._comb_response(g, R * g["H"])
+        else:
+            X0 = pa.sensor_x + g["x0e"]
+            r0 = irregularity(p, pa if profile else replace(pa, profile_x=None), rail_ext, X0, 0,
+                              support=g["support"] if profile else None)
+            if np.any(r0[:g["n_e"]]):
+                a += self._comb_response(g, self._rail_spectrum(g, r0))
         if ext.flats:
             bare = replace(pa, profile_x=None)
             only = Extension(flats=ext.flats)
@@ -633,7 +737,7 @@ class Forward:
                     continue
                 r = (r - np.mean(r[:n])) * self.taper
                 G = np.fft.rfft(r) * self._record_H(g)
-                a += np.fft.irfft(_spatial_banded(G, self._wheel_W_banded(g, k), g.get("plan"), self.pad), self.pad)
+                a += np.fft.irfft(_spatial_banded(G, self._wheel_W_banded(g, k), self._wheel_plan(g), self.pad), self.pad)
         return a
 
     def _record_H(self, g):
@@ -642,12 +746,19 @@ class Forward:
             g["H_rec"] = self._filter(self.f, g["ext"])
         return g["H_rec"]
 
-    def _filter(self, f, ext: Extension):
+    def _filter(self, f, ext: Extension, track=None):
         """Contact–track filter H(f) = K_c ω² α_R (ρ at a sleeper): sensor acceleration per
-        irregularity [1/s²], K_c = 1/(α_W + α_R + 1/k_c)."""
+        irregularity [1/s²], K_c = 1/(α_W + α_R + 1/k_c). ``track``: a dict that holds (or
+        is given) the track's (α_R, ρ) on these frequencies for ``ext``'s track factors (the
+        same for every unsprung mass)."""
         p = self.p
         om = 2 * np.pi * f
-        alpha, _, rho = track_terms(p, om, ext)
+        if track is not None and "alpha_rho" in track:
+            alpha, rho = track["alpha_rho"]
+        else:
+            alpha, _, rho = track_terms(p, om, ext)
+            if track is not None:
+                track["alpha_rho"] = (alpha, rho)
         aW = wheel_receptance(p, om, ext.unsprung_factor)
         with np.errstate(invalid="ignore", divide="ignore"):
             Kc = 1.0 / (aW + alpha + 1.0 / p.k_c)
@@ -674,13 +785,13 @@ class Forward:
         """Pre-chain response with the profile, no defects (cached)."""
         g = self._geometry(ext)
         key = (ext.speed, ext.t_first, ext.ballast_factor, ext.damping_factor, ext.unsprung_factor)
-        if key not in self._base:
+        out = _lru_get(self._base, key)
+        if out is None:
             plain = Extension(speed=ext.speed, t_first=ext.t_first, ballast_factor=ext.ballast_factor,
                               damping_factor=ext.damping_factor, unsprung_factor=ext.unsprung_factor)
-            if len(self._base) > 64:
-                self._base.clear()
-            self._base[key] = self._response(g, plain, True)
-        return self._base[key]
+            out = self._response(g, plain, True)
+            _lru_put(self._base, key, out, BASE_CACHE)
+        return out
 
     def run(self, ext: Extension = Extension()) -> np.ndarray:
         """Upward acceleration [m/s²] at the sensor, ``pa.n`` samples from ``pa.t0``."""
@@ -714,11 +825,11 @@ class Forward:
         t_first = ext.t_first if ext.t_first is not None else self.pa.t_first
         key = (seed, v, t_first)
         cache = self.__dict__.setdefault("_rough", {})
-        if key not in cache:
-            if len(cache) > 16:
-                cache.clear()
-            cache[key] = _frozen(*self._white_roughness(g, v, seed))
-        return cache[key]
+        out = _lru_get(cache, key)
+        if out is None:
+            out = _frozen(*self._white_roughness(g, v, seed))
+            _lru_put(cache, key, out, 16)
+        return out
 
     def _white_roughness(self, g, v, seed):
         X = self.pa.sensor_x + g["x0e"][:g["n_e"]]
@@ -750,13 +861,21 @@ class Forward:
         """
         g = self._geometry(ext)
         key = ("white", seed, ext.speed, ext.t_first, ext.ballast_factor, ext.damping_factor, ext.unsprung_factor)
-        if key in self._base:
-            return self._base[key]
-        X, r = self.white_roughness(ext, seed)
-        out = self._rail_spectrum(g, r)
-        if len(self._base) > 64:
-            self._base.clear()
-        self._base[key] = out
+        out = _lru_get(self._base, key)
+        if out is not None:
+            return out
+        # the white realisation's spectrum before the filter depends on the seed and the
+        # kinematics only (cached beside the realisation): a factor scan multiplies it by
+        # each trial's filter, as _rail_spectrum does
+        rkey = (seed, g["v"], g["t_first"])
+        cache = self.__dict__.setdefault("_rough_rfft", {})
+        R = _lru_get(cache, rkey)
+        if R is None:
+            X, r = self.white_roughness(ext, seed)
+            R = self._rail_rfft(g, r)
+            _lru_put(cache, rkey, R, 16)
+        out = R * g["H"]
+        _lru_put(self._base, key, out, BASE_CACHE)
         return out
 
     def random_run(self, ext: Extension, seed: int, shape=None) -> np.ndarray:
@@ -849,6 +968,39 @@ def _plan_W(plan, T, dx, x_first, dx_sample, pad):
     return out
 
 
+def _pocketfft_c2c():
+    """scipy.fft's own pocketfft c2c transform (what ``scipy.fft.fft``/``ifft`` call after
+    checking their arguments), or None where this scipy has it elsewhere."""
+    try:
+        from scipy.fft._pocketfft import pypocketfft
+        return pypocketfft.c2c
+    except (ImportError, AttributeError):      # pragma: no cover - another scipy layout
+        return None
+
+
+_C2C = _pocketfft_c2c()
+
+
+def _ifft_inplace(Z):
+    """``scipy.fft.ifft(Z, overwrite_x=True)`` of a 1-D complex array (Z overwritten).
+
+    The band signals of :func:`_spatial_banded` are ~15 transforms of 400–7000 points per
+    run, ~300 000 a diagnosis, and scipy.fft's dispatch and argument checks cost as much as
+    the transforms: this calls the same pocketfft routine with the arguments scipy.fft gives
+    it (axis 0, inverse, norm 'backward' → 1/n, in place, one worker) — the same numbers
+    (tests/diagnosis/test_model.py checks it against scipy.fft)."""
+    if _C2C is None:
+        return sp_fft.ifft(Z, overwrite_x=True)
+    return _C2C(Z, (0,), False, 2, Z, 1)
+
+
+def _fft_inplace(z):
+    """``scipy.fft.fft(z, overwrite_x=True)`` of a 1-D complex array (see :func:`_ifft_inplace`)."""
+    if _C2C is None:
+        return sp_fft.fft(z, overwrite_x=True)
+    return _C2C(z, (0,), True, 0, z, 1)
+
+
 def _spatial_banded(G, W, plan, pad):
     """Half spectrum (rfft layout, pad/2 + 1 bins) of Σ_b Re{W_b(t) z_b(t)} — the quantity
     of :meth:`Forward._spatial` — with every band signal at its own rate.
@@ -868,9 +1020,9 @@ def _spatial_banded(G, W, plan, pad):
     for (b, k_a, M, k, m, wt, places), w in zip(plan, W):
         Z = np.zeros(M, np.complex64)
         Z[m] = G[k] * wt
-        z = sp_fft.ifft(Z, overwrite_x=True)
+        z = _ifft_inplace(Z)
         z *= w
-        s = sp_fft.fft(z, overwrite_x=True)
+        s = _fft_inplace(z)
         s *= 0.5
         if places[0] == "index":
             _, ip, kp, iq, kq = places

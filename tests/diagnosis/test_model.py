@@ -405,3 +405,65 @@ def test_compiled_contact_loop_is_the_python_loop(p):
     F_py = M._contact_kernel(*args)
     assert np.count_nonzero(F_py) > 100            # the contact closes and opens
     assert np.array_equal(M._compiled_contact_kernel()(*args), F_py)
+
+
+# --------------------------------------------------------------------------- cost (caches)
+def test_direct_pocketfft_calls_equal_scipy_fft():
+    """The band signals' transforms call scipy's pocketfft directly (model._ifft_inplace,
+    _fft_inplace: scipy.fft's dispatch cost as much as the small transforms): the same numbers
+    as scipy.fft.ifft / fft, bit for bit, in single and double precision, at the window
+    lengths next_fast_len gives and at a prime."""
+    from scipy import fft as sp_fft
+    rng = np.random.default_rng(3)
+    for n in (7, 396, 432, 6600, 25200):
+        for dt in (np.complex64, np.complex128):
+            z = (rng.standard_normal(n) + 1j * rng.standard_normal(n)).astype(dt)
+            a, b = sp_fft.ifft(z.copy()), M._ifft_inplace(z.copy())
+            c, d = sp_fft.fft(z.copy()), M._fft_inplace(z.copy())
+            assert a.dtype == b.dtype == c.dtype == d.dtype == dt
+            assert np.array_equal(a, b) and np.array_equal(c, d)
+
+
+def test_cached_geometry_parts_give_the_numbers_of_a_fresh_model(p, monkeypatch):
+    """The geometry is cached in parts (kinematics; track factors; contact filter) with
+    least-recently-used bounds, and the base irregularity's, the white roughness's and the
+    static shapes' spectra are reused across factors: after scans that fill and overflow those
+    caches (an unsprung-mass scan, a damping scan, a ballast scan, speeds), every run — base,
+    defect, flat, voided sleeper, white and shaped roughness — equals, bit for bit, the same
+    run on a Forward that never computed anything else (the bounds made small here, so that
+    the scans overflow them)."""
+    monkeypatch.setattr(M, "GEOMETRY_CACHE", 4)
+    monkeypatch.setattr(M, "BASE_CACHE", 6)
+    p8 = replace(p, axles=(0.0, 2.5, 14.0, 16.5))
+    px = np.arange(-60.0, 60.0, 0.25)
+    pa = M.Passage(fs=4096.0, n=5000, t0=0.0, speed=20.0, t_first=0.5, sensor_x=0.3,
+                   profile_x=px, profile_z=1e-4 * np.sin(1.3 * px))
+    warm = M.Forward(p8, pa)
+    for k in range(M.GEOMETRY_CACHE + 3):
+        for e in (M.Extension(unsprung_factor=0.8 + 0.01 * k), M.Extension(damping_factor=0.5 + 0.05 * k),
+                  M.Extension(ballast_factor=0.7 + 0.02 * k, unsprung_factor=1.1)):
+            warm.run(e)
+            warm.random_run(e, 7001)
+        warm.run(M.Extension(flats=((1, 0.05, 0.3),), unsprung_factor=0.8 + 0.01 * k))
+    shape = np.linspace(0.5, 2.0, warm.f.size)
+    checks = [M.Extension(unsprung_factor=0.85), M.Extension(damping_factor=0.9, unsprung_factor=1.2),
+              M.Extension(ballast_factor=0.72, unsprung_factor=1.1, corrugation=((0.05, 1e-5, 0.2),)),
+              M.Extension(flats=((1, 0.05, 0.3),), unsprung_factor=0.9),
+              M.Extension(hanging=(0, 2e-4, 0.0), damping_factor=1.5), M.Extension(speed=21.0)]
+    for e in checks:
+        fresh = M.Forward(p8, pa)
+        assert np.array_equal(warm.run(e), fresh.run(e)), e
+        assert np.array_equal(warm.random_run(e, 7001), fresh.random_run(e, 7001)), e
+        assert np.array_equal(warm.random_run(e, 7002, shape), fresh.random_run(e, 7002, shape)), e
+    assert max(len(warm._geo), len(warm._geo_track), len(warm._geo_kin)) <= M.GEOMETRY_CACHE
+    assert len(warm._base) <= M.BASE_CACHE
+
+
+def test_lru_cache_keeps_the_recently_used():
+    c: dict = {}
+    for k in range(5):
+        M._lru_put(c, k, str(k), 3)
+    assert list(c) == [2, 3, 4]
+    assert M._lru_get(c, 2) == "2" and M._lru_get(c, 9) is None
+    M._lru_put(c, 5, "5", 3)
+    assert list(c) == [4, 2, 5]
