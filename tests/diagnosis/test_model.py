@@ -386,7 +386,7 @@ def test_banded_spatial_factor_matches_the_full_rate_one(p, speed, rail):
     r = (r - np.mean(r[:pa.n])) * fw.taper
     Gk = np.fft.rfft(r) * fw._record_H(g)
     full_k = fw._spatial(Gk, fw._wheel_W(g, 2), fw.B, fw.pad)
-    banded_k = np.fft.irfft(M._spatial_banded(Gk, fw._wheel_W_banded(g, 2), g["plan"], fw.pad), fw.pad)
+    banded_k = np.fft.irfft(M._spatial_banded(Gk, fw._wheel_W_banded(g, 2), fw._wheel_plan(g), fw.pad), fw.pad)
     err_k = np.std(banded_k[:pa.n] - full_k[:pa.n]) / np.std(full_k[:pa.n])
     assert err_k < tol_w, err_k
 
