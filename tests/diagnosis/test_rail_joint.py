@@ -118,3 +118,105 @@ def test_chance_coincidences_of_many_impulses_make_no_series(seed):
     ev = CAUSE.evidence(_obs([(X0, range(0, 6))], spurious=list(spurious)))
     assert not ev["series"], ev
     assert ev["axles_with_impulse_there"] >= 6 and abs(ev["best_position_m"] - X0) < JOINT_TOL_M, ev
+
+
+# --------------------------------------------------------------------------- two passages
+def _fit(X, L=None):
+    P = {"position_m": X, "depth_m": 1e-3, "half_length_m": 0.4}
+    if L:
+        P["spacing_m"] = L
+    return Fit("rail_joint", Extension(joints=((X, 1e-3, 0.4) if not L else (X, 1e-3, 0.4, L),)), P)
+
+
+def test_two_passages_that_place_different_joints_of_one_series_agree():
+    """Each fit places the joint of its series nearest the sensor; which one that is depends on
+    what each passage's impulses showed. Two fits one rail length apart (the old test compared
+    the raw positions: 16.8 m apart, no agreement) are the same series; half a rail length
+    apart they are not; a single dip on a joint of the series agrees with it, one off it not."""
+    ok, why = CAUSE.agree(_fit(X0, L), _fit(X0 + L + 0.05, L + 0.04))
+    assert ok and "rail lengths" in why, why
+    assert not CAUSE.agree(_fit(X0, L), _fit(X0 + 0.5 * L, L))[0]
+    assert not CAUSE.agree(_fit(X0, L), _fit(X0 + L, L + 0.5))[0]          # other spacing
+    assert CAUSE.agree(_fit(X0 - L + 0.03), _fit(X0, L))[0]
+    assert not CAUSE.agree(_fit(X0 - L + 0.4), _fit(X0, L))[0]
+    assert not CAUSE.agree(_fit(X0), _fit(X0 + 0.3))[0]                   # two single dips
+
+
+FS = 4000.0
+
+
+def _passage(v, t_first, hits_db, n=None, seed=0):
+    """A passage's context and its impulse detector's output (times, excess, envelope,
+    threshold): 0 dB of excess ±1.5 dB of scatter everywhere, ``hits_db`` = [(time, dB)]."""
+    from solvers.diagnosis.context import IMPULSE_DB
+    n = n or int((t_first + (AXLES[-1] + 40.0) / v + 1.0) * FS)
+    rng = np.random.default_rng(seed)
+    db = rng.uniform(-1.5, 1.5, n)
+    for t, a in hits_db:
+        i = int(round(t * FS))
+        db[max(i - 8, 0):i + 8] = a
+    thr = np.ones(n)
+    env = 10 ** ((db - IMPULSE_DB) / 20)
+    ti = np.array([t for t, a in hits_db if a >= IMPULSE_DB])
+    rec = SimpleNamespace(fw=SimpleNamespace(pa=SimpleNamespace(sensor_x=X_SENSOR, t0=0.0, n=n),
+                                             p=SimpleNamespace(axles=AXLES)), fs=FS, cache={})
+    ctx = SimpleNamespace(recs=[rec], speed=v, t_first=t_first)
+    return ctx, (ti, np.full(ti.size, 10.0), env, thr)
+
+
+def _impacts(x, v, t_first, axles=ALL):
+    return [t_first + (AXLES[k] + x - X_SENSOR) / v for k in axles]
+
+
+@pytest.fixture
+def two_passages(monkeypatch):
+    """Install two synthetic passages as what ``impulses`` returns for their contexts."""
+    import solvers.diagnosis.causes.rail_joint as rj
+    out = {}
+
+    def fake(ctx, ext):
+        return out[id(ctx)]
+
+    monkeypatch.setattr(rj, "impulses", fake, raising=False)   # the old module had none
+
+    def make(a, b):
+        (ca, ia), (cb, ib) = a, b
+        out[id(ca)], out[id(cb)] = ia, ib
+        return ca, cb
+    return make
+
+
+def test_the_second_passage_confirms_the_joint_on_its_own_axle_times(two_passages):
+    """A joint 4.1 m from the sensor: the first passage (22 m/s) has 8 dB impulses from every
+    axle there; the second (27 m/s, another first-axle time) only 5–6 dB of excess at the times
+    its axles reach 4.1 m (+ 0.15 m of lag): below the 8 dB impulse search, above the timing
+    test's COMB_DB. The claim needs no waveform gain (the old rail joint had no such basis:
+    ``evidence_claim`` was None)."""
+    Xj = 4.1
+    a = _passage(V, T_FIRST, [(t, 12.0) for t in _impacts(Xj, V, T_FIRST)])
+    b = _passage(27.0, 0.8, [(t, 5.0 + 0.2 * i) for i, t in enumerate(_impacts(Xj + 0.15, 27.0, 0.8))], seed=1)
+    cal, val = two_passages(a, b)
+    ec = CAUSE.evidence_claim(_fit(Xj), cal, val, Extension(), Extension())
+    assert ec is not None and ec["passed"], ec
+    # the excess lasts 4 ms (±0.05 m at 27 m/s) and each axle's window is ±COMB_WIN_S
+    from solvers.diagnosis.causes.rail_joint import COMB_WIN_S
+    assert ec["best"]["axles"] == len(AXLES) and abs(ec["best"]["second_m"] - (Xj + 0.15)) <= 27.0 * COMB_WIN_S + 0.06, ec
+
+
+def test_impacts_that_do_not_repeat_on_the_second_passage_are_not_a_joint(two_passages):
+    """The same first passage; the second has its excess at a wheel flat's times (one axle,
+    every revolution, 2πR = 2.83 m) and on two axles at the position: no claim. A first-passage
+    position in the sensor zone (the axles' own passage over the sensor) is not tested."""
+    Xj = 4.1
+    a = _passage(V, T_FIRST, [(t, 12.0) for t in _impacts(Xj, V, T_FIRST)])
+    flat = [0.8 + (AXLES[3] + Xj - 20 + 2.83 * m) / 27.0 for m in range(20)]
+    two = _impacts(Xj, 27.0, 0.8, axles=(1, 6))
+    b = _passage(27.0, 0.8, [(t, 9.0) for t in flat + two], seed=2)
+    cal, val = two_passages(a, b)
+    ec = CAUSE.evidence_claim(_fit(Xj), cal, val, Extension(), Extension())
+    assert not ec["passed"] and ec["best"]["axles"] < ec["need"], ec
+    a0 = _passage(V, T_FIRST, [(t, 12.0) for t in _impacts(0.9, V, T_FIRST)])
+    b0 = _passage(27.0, 0.8, [(t, 9.0) for t in _impacts(0.9, 27.0, 0.8)], seed=3)
+    cal, val = two_passages(a0, b0)
+    ec = CAUSE.evidence_claim(_fit(0.9), cal, val, Extension(), Extension())
+    assert not ec["passed"] and ec["tested_m"] == [] and "sensor zone" in ec["test"], ec

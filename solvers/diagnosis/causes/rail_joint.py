@@ -22,7 +22,7 @@ import numpy as np
 from scipy import optimize
 
 from solvers.diagnosis.causes.base import Cause, Fit, Resolution, energy_matched_amplitude, inside
-from solvers.diagnosis.context import Ctx, misfit, misfit_vectors
+from solvers.diagnosis.context import IMPULSE_DB, Ctx, impulses, misfit, misfit_vectors
 from solvers.diagnosis.model import Extension
 
 #: Share of the axles that must have a residual impulse at one track position for a
@@ -79,6 +79,65 @@ def series_min_axles(rem: np.ndarray, sensor_x: float, n_trials: float) -> int:
 #: matching tolerance. The evidence maps the impulses with offsets s·d_k, s in 1 ± this, and
 #: keeps the s at which most axles meet at one position (ties: the nearest to 1).
 AXLE_SCALE_REL = 0.03
+
+
+#: Axle-locked excess on the second passage (the "timing" claim basis, :meth:`RailJoint.evidence_claim`):
+#: an axle counts as striking the joint where the record's high-passed 4 ms power exceeds the
+#: expected power by COMB_DB within ±COMB_WIN_S of the time the axle is at the position. One
+#: position is tested (the first passage's), not searched, so the 8 dB of a free impulse search
+#: (IMPULSE_DB: ~1e-6 per window over a whole record) is not needed; COMB_DB and the share are
+#: set on the tuning set's controls and absent-joint cases (docs/diagnosis_world2.md, "Rail
+#: joints, case by case").
+COMB_DB = 4.0
+#: Quantile of the passage's own windowed excess that an axle's excess must also reach [-]
+#: (:func:`axle_excess`): where the model underrates a whole passage, 4 dB is common; with
+#: independent axles, chance makes 6 of 8 above the 0.9 quantile with probability ~2e-5 per
+#: position tried.
+COMB_QUANTILE = 0.9
+#: Half-width of the time window per axle [s]: the 4 ms envelope's box (its peak is found to
+#: ±2 ms) plus the first-axle time's detector error (±1 ms, world 2's wheel detector).
+COMB_WIN_S = 0.004
+#: Distance between the two passages' positions of one joint that the timing basis allows [m]:
+#: each passage's positions carry v·δt of its first-axle time's error (detector: ±1 ms, 4 cm at
+#: 40 m/s) and the lag of the detected excess behind the impact, which varies with speed.
+COMB_POS_TOL_M = 0.3
+#: Zone around the sensor where the first passage's position is not tested on the timing
+#: basis [m]: the model's misfit of every axle's own passage over the sensor is locked to the
+#: track position too (it repeats for every axle and every passage at the same place), and on
+#: world 2's tuning cases it made 6–8 of 8 axles "meet" at −1.05 m (t-wheel_flat-0, 5.8 m/s: both
+#: passages) and +0.4 … +1.0 m (t-rail_joint-0, h-rail_joint-0/-1, 5–11 m/s) where no joint was.
+SENSOR_ZONE_M = (-1.5, 1.5)
+
+
+def axle_excess(ctx: Ctx, ext: Extension, X, axles, v: float, t_first: float, sensor_x: float,
+                win_s: float = COMB_WIN_S) -> tuple[np.ndarray, float]:
+    """((len(X), n axles), threshold): the largest excess [dB] of the record's high-passed 4 ms
+    power over the expected power (:func:`solvers.diagnosis.context.impulses`, the 8 dB
+    threshold taken off) within ±``win_s`` of the time each axle is at track position X
+    (−inf outside the record), and the threshold an axle's excess must reach: COMB_DB, or the
+    COMB_QUANTILE of the same windowed excess over the train's passage (the train's first axle
+    SERIES_REACH_M before the sensor to its last axle as far beyond) where that is higher: at
+    25–40 m/s the model underrates the whole passage's power by several dB (world 2, t-
+    cases: 6 of 8 axles reached 4 dB at 4–8 of 20 positions where no joint was)."""
+    r = ctx.recs[0]
+    pa = r.fw.pa
+    _, _, env, thr = impulses(ctx, ext)
+    db = 20 * np.log10(np.maximum(env, 1e-300) / np.maximum(thr, 1e-300)) + IMPULSE_DB
+    w = max(int(round(win_s * r.fs)), 0)
+    # the windowed maximum, once for the whole record
+    from scipy.ndimage import maximum_filter1d
+    dbw = maximum_filter1d(db, 2 * w + 1, mode="nearest") if w else db
+    X = np.atleast_1d(np.asarray(X, float))
+    d = np.asarray(axles, float)
+    t = t_first + (d[None, :] + X[:, None] - sensor_x) / v
+    i = np.round((t - pa.t0) * r.fs).astype(int)
+    ok = (i >= 0) & (i < dbw.size)
+    out = np.where(ok, dbw[np.clip(i, 0, dbw.size - 1)], -np.inf)
+    ta = t_first - SERIES_REACH_M / v - pa.t0
+    tb = t_first + (float(d.max(initial=0.0)) + SERIES_REACH_M) / v - pa.t0
+    ia, ib = max(int(ta * r.fs), 0), min(int(tb * r.fs), dbw.size)
+    q = float(np.quantile(dbw[ia:ib], COMB_QUANTILE)) if ib > ia else -np.inf
+    return out, max(COMB_DB, q)
 
 
 def axle_positions(ti, axles, v: float, t_first: float, sensor_x: float) -> np.ndarray:
@@ -363,24 +422,109 @@ class RailJoint(Cause):
             one = one or (bool(e.get("series")) and ss >= JOINT_AXLE_SHARE and len(per) >= 2)
         return one, why
 
+    def first_passage_joints(self, cal: Ctx, base: Extension, fit: Fit | None = None) -> tuple[list, dict]:
+        """(positions [m], evidence) of the joint(s) that the calibration passage's impulses
+        place (:meth:`evidence` on :func:`impulses` of ``cal`` over ``base``): the position
+        where at least JOINT_AXLE_SHARE of the axles meet, and, for a fit that is a series,
+        the other joints of the series within the reach."""
+        from types import SimpleNamespace
+        r = cal.recs[0]
+        pa = r.fw.pa
+        ti = np.asarray(impulses(cal, base)[0]) + pa.t0
+        ev = self.evidence(SimpleNamespace(ti=ti, pa=pa, p=r.fw.p, v=cal.speed, cal=cal))
+        xs = []
+        if ev["best_position_m"] is not None and ev["score"] >= JOINT_AXLE_SHARE and ev["axles_with_impulse_there"] >= 2:
+            xs.append(float(ev["best_position_m"]))
+        if ev.get("series"):
+            xs += [float(x) for x in ev["series_positions_m"]]
+        L = (fit.parameters.get("spacing_m") if fit is not None else None) or ev.get("spacing_m")
+        if L and xs:
+            x0 = xs[0]
+            xs += [x0 + j * L for j in range(-3, 4) if j and abs(x0 + j * L - pa.sensor_x) <= SERIES_REACH_M]
+        out = []
+        for x in xs:
+            if all(abs(x - q) > 2 * JOINT_TOL_M for q in out):
+                out.append(x)
+        return out, ev
+
+    def timing_test(self, positions, val: Ctx, base_val: Extension) -> dict:
+        """The second passage's axle-locked excess at the first passage's joint positions: at
+        each position outside SENSOR_ZONE_M (within ±COMB_POS_TOL_M, the axle offsets scaled
+        by 1 ± AXLE_SCALE_REL as in :meth:`evidence`), the number of axles whose excess
+        (:func:`axle_excess`) reaches COMB_DB; passed where one position has at least
+        JOINT_AXLE_SHARE of the axles (and two or more)."""
+        r = val.recs[0]
+        pa = r.fw.pa
+        ax = np.asarray(r.fw.p.axles, float)
+        n_ax = ax.size
+        need = max(2, math.ceil(JOINT_AXLE_SHARE * n_ax - 1e-9))
+        lo, hi = pa.sensor_x + SENSOR_ZONE_M[0], pa.sensor_x + SENSOR_ZONE_M[1]
+        tested = [float(x) for x in positions if not lo <= x <= hi]
+        res = {"positions_m": [float(x) for x in positions], "tested_m": tested, "need": need, "n_axles": n_ax,
+               "best": None, "passed": False}
+        if not tested:
+            res["test"] = (f"timing: no joint of the first passage outside the sensor zone "
+                           f"{SENSOR_ZONE_M[0]:+.1f} … {SENSOR_ZONE_M[1]:+.1f} m (the axles' own passage over the sensor)")
+            return res
+        dx = np.arange(-COMB_POS_TOL_M, COMB_POS_TOL_M + 1e-9, 0.025)
+        best = None
+        for x in tested:
+            for sc in np.arange(-AXLE_SCALE_REL, AXLE_SCALE_REL + 1e-9, 0.002):
+                E, thr = axle_excess(val, base_val, x + dx, ax * (1 + sc), val.speed, val.t_first, pa.sensor_x)
+                n = (E >= thr).sum(axis=1)
+                k = int(np.argmax(n))
+                key = (int(n[k]), -abs(float(dx[k])))
+                if best is None or key > best[0]:
+                    best = (key, x, float(x + dx[k]), 1 + float(sc), thr)
+        (n_best, _), x, xv, sc, thr = best
+        res.update(best={"first_m": x, "second_m": xv, "axles": n_best, "axle_scale": sc, "threshold_db": thr},
+                   passed=n_best >= need)
+        res["test"] = (f"timing: {n_best} of {n_ax} axles of the second passage have an excess of {thr:.1f} dB "
+                       f"or more (COMB_DB or the passage's {COMB_QUANTILE:.0%} quantile) where the first passage's impulses place a joint ({x:+.2f} m; found at {xv:+.2f} m, "
+                       f"within {COMB_POS_TOL_M:.2f} m), {need} needed")
+        return res
+
+    def evidence_claim(self, fit: Fit, cal: Ctx, val: Ctx, base: Extension, base_val: Extension,
+                       min_gain_pct: float = 0.0) -> dict | None:
+        """The timing basis: every axle strikes every joint, so the impacts of the second
+        passage (another speed, another train) fall at the times its axles reach the
+        positions where the first passage's impulses place the joints. A wheel flat's
+        impacts follow its wheel's rotation (2πR apart on the rail, one axle), a voided
+        sleeper's the sleeper at the sensor, a rattle's nothing: none of them repeats on the
+        axles of another passage at one track position away from the sensor. The waveform
+        fit's gain is not needed: the surrogate's dip response need not match the world's."""
+        if cal.recs is val.recs:
+            return None   # one passage split in two: the same impacts, not a second passage
+        positions, _ = self.first_passage_joints(cal, base, fit)
+        return self.timing_test(positions, val, base_val)
+
     def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
-        """The same joint position within JOINT_TOL_M (both fits place the joint nearest the
-        sensor) and, for a series, both fits a series with spacings within 2·JOINT_TOL_M (the
-        difference of two positions each known to JOINT_TOL_M)."""
+        """The same joints: on jointed track the two fits' positions agree modulo the spacing
+        (each fit places the joint of the series nearest the sensor, but which one that is
+        depends on what each passage's impulses showed: two fits one rail length apart are the
+        same series) within JOINT_TOL_M, and the spacings within 2·JOINT_TOL_M (the difference
+        of two positions each known to JOINT_TOL_M). A single dip agrees with a series where it
+        lies on a joint of the series (that passage felt one joint of it). Two single dips:
+        the same position within JOINT_TOL_M."""
         Pa, Pb = a.parameters, b.parameters
         if "position_m" not in Pa or "position_m" not in Pb:
             return False, "a fit has no joint position"
         La, Lb = Pa.get("spacing_m"), Pb.get("spacing_m")
-        if bool(La) != bool(Lb):
-            return False, "one fit is a series of joints, the other a single dip"
-        dX = abs(Pa["position_m"] - Pb["position_m"])
+        Ls = [x for x in (La, Lb) if x]
+        L = float(np.mean(Ls)) if Ls else None
+        d = Pa["position_m"] - Pb["position_m"]
+        j = round(d / L) if L else 0
+        dX = abs(d - j * L) if L else abs(d)
         ok = dX <= JOINT_TOL_M
         why = (f"positions {Pa['position_m']:.3f} and {Pb['position_m']:.3f} m, "
-               f"{dX:.3f} m apart ({'<=' if ok else '>'} {JOINT_TOL_M:.2f} m)")
-        if La:
+               + (f"{dX:.3f} m apart modulo the spacing {L:.2f} m ({j:+d} rail lengths)" if L and j else f"{dX:.3f} m apart")
+               + f" ({'<=' if ok else '>'} {JOINT_TOL_M:.2f} m)")
+        if La and Lb:
             dL = abs(La - Lb)
             ok = ok and dL <= 2 * JOINT_TOL_M
             why += f"; spacings {La:.2f} and {Lb:.2f} m, {dL:.2f} m apart ({'<=' if dL <= 2 * JOINT_TOL_M else '>'} {2 * JOINT_TOL_M:.2f} m)"
+        elif L:
+            why += "; one fit a single dip, on a joint of the other's series" if ok else "; one fit a single dip, off the other's series"
         return ok, why
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
