@@ -201,6 +201,9 @@ def test_the_second_passage_confirms_the_joint_on_its_own_axle_times(two_passage
     # the excess lasts 4 ms (±0.05 m at 27 m/s) and each axle's window is ±COMB_WIN_S
     from solvers.diagnosis.causes.rail_joint import COMB_WIN_S
     assert ec["best"]["axles"] == len(AXLES) and abs(ec["best"]["second_m"] - (Xj + 0.15)) <= 27.0 * COMB_WIN_S + 0.06, ec
+    # a fit that went to another position (a wheelbase away) is not the joint the timing found
+    ec = CAUSE.evidence_claim(_fit(Xj - 2.5), cal, val, Extension(), Extension())
+    assert not ec["passed"] and "not the one the timing" in ec["test"], ec
 
 
 def test_impacts_that_do_not_repeat_on_the_second_passage_are_not_a_joint(two_passages):

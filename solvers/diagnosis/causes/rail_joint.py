@@ -107,6 +107,9 @@ COMB_POS_TOL_M = 0.3
 #: world 2's tuning cases it made 6–8 of 8 axles "meet" at −1.05 m (t-wheel_flat-0, 5.8 m/s: both
 #: passages) and +0.4 … +1.0 m (t-rail_joint-0, h-rail_joint-0/-1, 5–11 m/s) where no joint was.
 SENSOR_ZONE_M = (-1.5, 1.5)
+#: How far the waveform fit's position may lie behind / ahead of the evidence's position [m]
+#: (:meth:`RailJoint.fit`: the scan reaches 0.75 m back and 0.3 m on, least squares ±0.1 m).
+FIT_REACH_M = (0.85, 0.4)
 
 
 def axle_excess(ctx: Ctx, ext: Extension, X, axles, v: float, t_first: float, sensor_x: float,
@@ -496,7 +499,21 @@ class RailJoint(Cause):
         if cal.recs is val.recs:
             return None   # one passage split in two: the same impacts, not a second passage
         positions, _ = self.first_passage_joints(cal, base, fit)
-        return self.timing_test(positions, val, base_val)
+        res = self.timing_test(positions, val, base_val)
+        b = res.get("best")
+        if res["passed"] and b is not None:
+            # the finding reports the fit's position: it must be the joint the timing
+            # confirmed (the fit scans 0.75 m back and 0.3 m on from the evidence's position,
+            # then moves 0.1 m at most: FIT_REACH_M), not a neighbour the waveform preferred
+            X, L = fit.parameters.get("position_m"), fit.parameters.get("spacing_m")
+            d = X - b["first_m"] if X is not None else math.inf
+            if L:
+                d -= round(d / L) * L
+            if not -FIT_REACH_M[0] <= d <= FIT_REACH_M[1]:
+                res["passed"] = False
+                res["test"] += (f"; not claimed: the fitted joint ({X:+.2f} m) is not the one the timing "
+                                f"confirmed ({d:+.2f} m from it)")
+        return res
 
     def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
         """The same joints: on jointed track the two fits' positions agree modulo the spacing
