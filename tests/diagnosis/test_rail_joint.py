@@ -223,3 +223,23 @@ def test_impacts_that_do_not_repeat_on_the_second_passage_are_not_a_joint(two_pa
     cal, val = two_passages(a0, b0)
     ec = CAUSE.evidence_claim(_fit(0.9), cal, val, Extension(), Extension())
     assert not ec["passed"] and ec["tested_m"] == [] and "sensor zone" in ec["test"], ec
+
+
+def test_a_joint_below_the_impulse_detection_is_found_by_its_axle_locked_excess(two_passages):
+    """A joint 2.6 m from the sensor whose impacts stay below the 8 dB impulse search on both
+    passages (5–6 dB at every axle's time; world 2's y-rail_joint-0 and w-rail_joint-0: 6–7 of
+    8 axles at the joint on both passages, none of them an impulse): the first passage's
+    axle-locked search finds the position, the effect test passes on it, the second passage
+    confirms it on its own axle times. The old evidence saw no impulse: no effect, no claim."""
+    Xj = 2.6
+    a = _passage(V, T_FIRST, [(t, 5.5) for t in _impacts(Xj, V, T_FIRST)], seed=4)
+    b = _passage(27.0, 0.8, [(t, 5.0) for t in _impacts(Xj + 0.1, 27.0, 0.8)], seed=5)
+    cal, val = two_passages(a, b)
+    rec = cal.recs[0]
+    ev = CAUSE.evidence(SimpleNamespace(ti=np.array([]), pa=rec.fw.pa, p=rec.fw.p, v=cal.speed, cal=cal, ext=Extension()))
+    assert ev["n_impulses"] == 0 and ev["comb_axles"][0] == len(AXLES), ev
+    assert abs(ev["comb_positions_m"][0] - Xj) <= V * 0.004 + 0.06, ev
+    ok, why = CAUSE.significant(_fit(Xj), None, {"rail_joint": ev})
+    assert ok and "axle-locked" in why, why
+    ec = CAUSE.evidence_claim(_fit(Xj), cal, val, Extension(), Extension())
+    assert ec["passed"], ec

@@ -143,6 +143,35 @@ def axle_excess(ctx: Ctx, ext: Extension, X, axles, v: float, t_first: float, se
     return out, max(COMB_DB, q)
 
 
+#: Reach of the axle-locked search on the first passage [m]: joints farther from the sensor
+#: gave the sleeper channel 1–4 of 8 axles at the threshold on world 2 (tuning and seen sets),
+#: those 2.3–2.7 m away 4–7 (docs/diagnosis_world2.md, "Rail joints, case by case").
+COMB_REACH_M = 8.0
+
+
+def comb_search(ctx: Ctx, ext: Extension, axles, v: float, t_first: float, sensor_x: float) -> list:
+    """[(axles, position [m], axle scale)]: the track positions outside SENSOR_ZONE_M within
+    COMB_REACH_M where the most axles have an axle-locked excess (:func:`axle_excess`, the axle
+    offsets scaled by 1 ± AXLE_SCALE_REL), local maxima 0.3 m apart or more, best first (three)."""
+    g = sensor_x + np.arange(-COMB_REACH_M, COMB_REACH_M + 1e-9, 0.05)
+    g = g[(g < sensor_x + SENSOR_ZONE_M[0]) | (g > sensor_x + SENSOR_ZONE_M[1])]
+    ax = np.asarray(axles, float)
+    best_n = np.zeros(g.size, int)
+    best_s = np.ones(g.size)
+    for sc in sorted(np.arange(-AXLE_SCALE_REL, AXLE_SCALE_REL + 1e-9, 0.002), key=abs):
+        E, thr = axle_excess(ctx, ext, g, ax * (1 + sc), v, t_first, sensor_x)
+        n = (E >= thr).sum(axis=1)
+        up = n > best_n
+        best_n[up], best_s[up] = n[up], 1 + sc
+    out = []
+    for i in np.argsort(-best_n, kind="stable"):
+        if best_n[i] < 2 or len(out) == 3:
+            break
+        if all(abs(g[i] - q[1]) >= 0.3 for q in out):
+            out.append((int(best_n[i]), float(g[i]), float(best_s[i])))
+    return out
+
+
 def axle_positions(ti, axles, v: float, t_first: float, sensor_x: float) -> np.ndarray:
     """(n impulses, n axles): the track position [m] of every axle at every impulse time
     [s, absolute] (the place of the impact if that axle struck it)."""
@@ -322,7 +351,11 @@ class RailJoint(Cause):
                     cands.append(float(grid[i]))
             if cands:
                 best = (int(cnts.max()), cands[0])
-        return {"n_impulses": int(ti.size), "best_position_m": best[1],
+        comb = []
+        if getattr(obs, "ext", None) is not None:
+            comb = comb_search(obs.cal, obs.ext, p.axles, v, cal.t_first, pa.sensor_x)
+        return {"comb_positions_m": [c[1] for c in comb], "comb_axles": [c[0] for c in comb],
+                "n_impulses": int(ti.size), "best_position_m": best[1],
                 "candidate_positions_m": cands,
                 "axles_with_impulse_there": best[0], "n_axles": len(p.axles),
                 "score": best[0] / len(p.axles) if ti.size else 0.0, "axle_scale": scale,
@@ -423,6 +456,13 @@ class RailJoint(Cause):
                     f"{len(per)} joints, {'/'.join(str(n) for n in per)} axles, spacing "
                     f"{fit.parameters['spacing_m']:.2f} m)")
             one = one or (bool(e.get("series")) and ss >= JOINT_AXLE_SHARE and len(per) >= 2)
+        ca = e.get("comb_axles") or []
+        n_ax = int(e.get("n_axles", 0)) or 1
+        need = max(2, math.ceil(JOINT_AXLE_SHARE * n_ax - 1e-9))
+        if ca:
+            why += (f", or an axle-locked excess of {need} axles or more at one position outside the sensor zone "
+                    f"(found {ca[0]} at {e['comb_positions_m'][0]:+.2f} m)")
+            one = one or ca[0] >= need
         return one, why
 
     def first_passage_joints(self, cal: Ctx, base: Extension, fit: Fit | None = None) -> tuple[list, dict]:
@@ -434,12 +474,14 @@ class RailJoint(Cause):
         r = cal.recs[0]
         pa = r.fw.pa
         ti = np.asarray(impulses(cal, base)[0]) + pa.t0
-        ev = self.evidence(SimpleNamespace(ti=ti, pa=pa, p=r.fw.p, v=cal.speed, cal=cal))
+        ev = self.evidence(SimpleNamespace(ti=ti, pa=pa, p=r.fw.p, v=cal.speed, cal=cal, ext=base))
         xs = []
         if ev["best_position_m"] is not None and ev["score"] >= JOINT_AXLE_SHARE and ev["axles_with_impulse_there"] >= 2:
             xs.append(float(ev["best_position_m"]))
         if ev.get("series"):
             xs += [float(x) for x in ev["series_positions_m"]]
+        need = max(2, math.ceil(JOINT_AXLE_SHARE * len(r.fw.p.axles) - 1e-9))
+        xs += [x for x, n in zip(ev.get("comb_positions_m") or [], ev.get("comb_axles") or []) if n >= need]
         L = (fit.parameters.get("spacing_m") if fit is not None else None) or ev.get("spacing_m")
         if L and xs:
             x0 = xs[0]
