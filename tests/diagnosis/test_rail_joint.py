@@ -218,10 +218,10 @@ def test_impacts_that_do_not_repeat_on_the_second_passage_are_not_a_joint(two_pa
     cal, val = two_passages(a, b)
     ec = CAUSE.evidence_claim(_fit(Xj), cal, val, Extension(), Extension())
     assert not ec["passed"] and ec["best"]["axles"] < ec["need"], ec
-    a0 = _passage(V, T_FIRST, [(t, 12.0) for t in _impacts(0.9, V, T_FIRST)])
-    b0 = _passage(27.0, 0.8, [(t, 9.0) for t in _impacts(0.9, 27.0, 0.8)], seed=3)
+    a0 = _passage(V, T_FIRST, [(t, 12.0) for t in _impacts(1.2, V, T_FIRST)])
+    b0 = _passage(27.0, 0.8, [(t, 9.0) for t in _impacts(1.2, 27.0, 0.8)], seed=3)
     cal, val = two_passages(a0, b0)
-    ec = CAUSE.evidence_claim(_fit(0.9), cal, val, Extension(), Extension())
+    ec = CAUSE.evidence_claim(_fit(1.2), cal, val, Extension(), Extension())
     assert not ec["passed"] and ec["tested_m"] == [] and "sensor zone" in ec["test"], ec
 
 

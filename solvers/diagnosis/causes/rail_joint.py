@@ -105,8 +105,11 @@ COMB_POS_TOL_M = 0.3
 #: basis [m]: the model's misfit of every axle's own passage over the sensor is locked to the
 #: track position too (it repeats for every axle and every passage at the same place), and on
 #: world 2's tuning cases it made 6–8 of 8 axles "meet" at −1.05 m (t-wheel_flat-0, 5.8 m/s: both
-#: passages) and +0.4 … +1.0 m (t-rail_joint-0, h-rail_joint-0/-1, 5–11 m/s) where no joint was.
-SENSOR_ZONE_M = (-1.5, 1.5)
+#: passages) and +0.4 … +1.0 m (t-rail_joint-0, h-rail_joint-0/-1, 5–11 m/s) where no joint was;
+#: its shoulder reached ±1.6 m on the axle-locked search (t-wheel_flat-0 at −1.48 … −1.60 m,
+#: t-rail_joint-0 and h-rail_joint-0/-1 at +1.25 … +1.57 m, on both passages): ±1.8 m, set on
+#: t- and h- cases, checked on v-/w-/x-/y-. A joint within it is left to the gain basis.
+SENSOR_ZONE_M = (-1.8, 1.8)
 #: How far the waveform fit's position may lie behind / ahead of the evidence's position [m]
 #: (:meth:`RailJoint.fit`: the scan reaches 0.75 m back and 0.3 m on, least squares ±0.1 m).
 FIT_REACH_M = (0.85, 0.4)
@@ -517,6 +520,7 @@ class RailJoint(Cause):
             for sc in np.arange(-AXLE_SCALE_REL, AXLE_SCALE_REL + 1e-9, 0.002):
                 E, thr = axle_excess(val, base_val, x + dx, ax * (1 + sc), val.speed, val.t_first, pa.sensor_x)
                 n = (E >= thr).sum(axis=1)
+                n[(x + dx >= lo) & (x + dx <= hi)] = 0      # never found inside the zone
                 k = int(np.argmax(n))
                 key = (int(n[k]), -abs(float(dx[k])))
                 if best is None or key > best[0]:
