@@ -132,13 +132,11 @@ def test_two_passages_that_place_different_joints_of_one_series_agree():
     """Each fit places the joint of its series nearest the sensor; which one that is depends on
     what each passage's impulses showed. Two fits one rail length apart (the old test compared
     the raw positions: 16.8 m apart, no agreement) are the same series; half a rail length
-    apart they are not; a single dip on a joint of the series agrees with it, one off it not."""
+    apart they are not."""
     ok, why = CAUSE.agree(_fit(X0, L), _fit(X0 + L + 0.05, L + 0.04))
     assert ok and "rail lengths" in why, why
     assert not CAUSE.agree(_fit(X0, L), _fit(X0 + 0.5 * L, L))[0]
     assert not CAUSE.agree(_fit(X0, L), _fit(X0 + L, L + 0.5))[0]          # other spacing
-    assert CAUSE.agree(_fit(X0 - L + 0.03), _fit(X0, L))[0]
-    assert not CAUSE.agree(_fit(X0 - L + 0.4), _fit(X0, L))[0]
     assert not CAUSE.agree(_fit(X0), _fit(X0 + 0.3))[0]                   # two single dips
 
 

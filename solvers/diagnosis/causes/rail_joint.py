@@ -572,15 +572,17 @@ class RailJoint(Cause):
         (each fit places the joint of the series nearest the sensor, but which one that is
         depends on what each passage's impulses showed: two fits one rail length apart are the
         same series) within JOINT_TOL_M, and the spacings within 2·JOINT_TOL_M (the difference
-        of two positions each known to JOINT_TOL_M). A single dip agrees with a series where it
-        lies on a joint of the series (that passage felt one joint of it). Two single dips:
-        the same position within JOINT_TOL_M."""
+        of two positions each known to JOINT_TOL_M). A series and a single dip do not agree (as
+        before: no seen case had a series to measure such a pair on). Two single dips: the same
+        position within JOINT_TOL_M."""
         Pa, Pb = a.parameters, b.parameters
         if "position_m" not in Pa or "position_m" not in Pb:
             return False, "a fit has no joint position"
         La, Lb = Pa.get("spacing_m"), Pb.get("spacing_m")
-        Ls = [x for x in (La, Lb) if x]
-        L = float(np.mean(Ls)) if Ls else None
+        if bool(La) != bool(Lb):
+            # kept from before: no seen case had a series to measure a mixed pair on
+            return False, "one fit is a series of joints, the other a single dip"
+        L = 0.5 * (La + Lb) if La else None
         d = Pa["position_m"] - Pb["position_m"]
         j = round(d / L) if L else 0
         dX = abs(d - j * L) if L else abs(d)
@@ -592,8 +594,6 @@ class RailJoint(Cause):
             dL = abs(La - Lb)
             ok = ok and dL <= 2 * JOINT_TOL_M
             why += f"; spacings {La:.2f} and {Lb:.2f} m, {dL:.2f} m apart ({'<=' if dL <= 2 * JOINT_TOL_M else '>'} {2 * JOINT_TOL_M:.2f} m)"
-        elif L:
-            why += "; one fit a single dip, on a joint of the other's series" if ok else "; one fit a single dip, off the other's series"
         return ok, why
 
     def param_space(self, fit: Fit, ctx: Ctx, base: Extension):
