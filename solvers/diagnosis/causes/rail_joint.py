@@ -374,12 +374,15 @@ class RailJoint(Cause):
         # joint nearest the sensor, whose impacts the sensor sees best
         L = float(e_ev["spacing_m"]) if e_ev.get("series") and e_ev.get("spacing_m") else None
         cands = list(e_ev.get("candidate_positions_m") or [])
-        # where the axle-locked search puts a joint (comb_search: joints whose impacts stay
-        # below the impulse detection), those positions first
+        # where the axle-locked search puts a joint outside the sensor zone (comb_search:
+        # joints whose impacts stay below the impulse detection), only those positions: the
+        # waveform prefers the sensor zone's misfit of every axle's passage (y-rail_joint-0:
+        # the fit went to the impulse candidate +0.55 m with the joint at +2.56 m, 7 of 8 axles
+        # at +2.90 m on the axle-locked search and 7 of 8 on the second passage)
         need = max(2, math.ceil(JOINT_AXLE_SHARE * int(e_ev.get("n_axles") or 0) - 1e-9))
         comb = [x for x, n in zip(e_ev.get("comb_positions_m") or [], e_ev.get("comb_axles") or []) if n >= need]
-        cands = comb + [c for c in cands if all(abs(c - q) > 0.3 for q in comb)]
-        cands = cands[:3]
+        if comb:
+            cands = comb[:3]
         if L:
             cands = [_nearest(e_ev["series_positions_m"][0], L, xs)] + cands
         # the fit is sharp in position (the impact waveform): scan ±0.3 m around each position
