@@ -129,6 +129,20 @@ def compare(a, b, rtol, path="", out=None, worst=None):
     return out
 
 
+def report(cid: str, old: dict, new: dict, rtol: float) -> bool:
+    """Print one case's comparison (CPU new against old, equal or the first 20 differences);
+    True where they differ."""
+    worst = [0.0]
+    diffs = compare(old["result"], new["result"], rtol, worst=worst)
+    print(f"{cid:32s} cpu new {new['cpu_s']:7.1f} s, old {old['cpu_s']:7.1f} s (ratio "
+          f"{old['cpu_s'] / max(new['cpu_s'], 1e-9):.2f})  "
+          f"{'EQUAL' if not diffs else f'{len(diffs)} DIFFERENCES'}  (largest relative difference {worst[0]:.1e})",
+          flush=True)
+    for d in diffs[:20]:
+        print("    " + d)
+    return bool(diffs)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cases", default=DEFAULT_CASES, help="comma-separated ids (t-… or w1:<cause>)")
@@ -152,15 +166,7 @@ def main(argv=None) -> int:
                 print(f"{cid:32s} not in {a.diff[0]}")
                 bad += 1
                 continue
-            worst = [0.0]
-            diffs = compare(old[cid]["result"], r["result"], a.rtol, worst=worst)
-            bad += bool(diffs)
-            print(f"{cid:32s} cpu new {r['cpu_s']:7.1f} s, old {old[cid]['cpu_s']:7.1f} s (ratio "
-                  f"{old[cid]['cpu_s'] / max(r['cpu_s'], 1e-9):.2f})  "
-                  f"{'EQUAL' if not diffs else f'{len(diffs)} DIFFERENCES'}  (largest relative difference "
-                  f"{worst[0]:.1e})")
-            for d in diffs[:20]:
-                print("    " + d)
+            bad += report(cid, old[cid], r, a.rtol)
         print(f"{len(new)} case(s): " + ("all equal" if not bad else f"{bad} differ"))
         return 1 if bad else 0
     old = json.loads(Path(a.compare).read_text()) if a.compare else {}
@@ -182,15 +188,7 @@ def main(argv=None) -> int:
             print(f"{cid:32s} cpu {r['cpu_s']:7.1f} s  NOT IN {a.compare}", flush=True)
             bad += 1
             continue
-        worst = [0.0]
-        diffs = compare(old[cid]["result"], r["result"], a.rtol, worst=worst)
-        bad += bool(diffs)
-        print(f"{cid:32s} cpu {r['cpu_s']:7.1f} s (old {old[cid]['cpu_s']:7.1f} s, ratio "
-              f"{old[cid]['cpu_s'] / max(r['cpu_s'], 1e-9):.2f})  "
-              f"{'EQUAL' if not diffs else f'{len(diffs)} DIFFERENCES'}  (largest relative difference "
-              f"{worst[0]:.1e})", flush=True)
-        for d in diffs[:20]:
-            print("    " + d)
+        bad += report(cid, old[cid], r, a.rtol)
     if a.compare:
         print("all equal" if not bad else f"{bad} case(s) differ")
     return 1 if bad else 0

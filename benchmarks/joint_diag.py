@@ -53,19 +53,29 @@ def passage_rows(ctx, truth_p, joints):
             "axles_nominal": list(map(float, r.fw.p.axles)), "axles_true": list(map(float, ax))}
 
 
+def seen_cases(ap, only: str, out: Path):
+    """(case, its folder, its truth) for the cases ``only`` selects (ids or prefixes), ``out``
+    made: never the newest held-out set (the last of seeds.SETS: run only by the lead, on the
+    code to be reported); asking for it is a usage error."""
+    newest = list(seeds.SETS)[-1] + "-"
+    if any(p.strip().startswith(newest) for p in only.split(",")):
+        ap.error(f"not the held-out {newest} set")
+    out.mkdir(parents=True, exist_ok=True)
+    for case in seeds.select(only):
+        if case.id.startswith(newest):
+            continue
+        d = generate.case_dir(case)
+        yield case, d, json.loads((d / "truth.json").read_text())
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--only", required=True)
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--fit", action="store_true")
     a = ap.parse_args(argv)
-    if any(p.strip().startswith("z") for p in a.only.split(",")):
-        ap.error("not the held-out z- set")
-    a.out.mkdir(parents=True, exist_ok=True)
-    for case in seeds.select(a.only):
+    for case, d, truth in seen_cases(ap, a.only, a.out):
         t0 = time.perf_counter()
-        d = generate.case_dir(case)
-        truth = json.loads((d / "truth.json").read_text())
         tj = truth["parameters"].get("rail_joint", {})
         joints = tj.get("joint_positions_m", [])
         inp, cal, val, base, ev = round0(d)

@@ -23,10 +23,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.bench_diagnosis_world2 import diagnosis_input  # noqa: E402
+from benchmarks.joint_diag import seen_cases  # noqa: E402
 from solvers.diagnosis.causes.rail_joint import CAUSE, SENSOR_ZONE_M  # noqa: E402
 from solvers.diagnosis.context import make_contexts, split_data  # noqa: E402
 from solvers.diagnosis.model import Extension  # noqa: E402
-from tests.diagnosis.world2 import generate, seeds  # noqa: E402
 
 PROBES = [float(x) for x in np.arange(-8.0, 8.01, 0.7) if not SENSOR_ZONE_M[0] <= x <= SENSOR_ZONE_M[1]]
 
@@ -40,13 +40,8 @@ def main(argv=None) -> int:
     if a.report:
         print(report(a.out))
         return 0
-    if any(p.strip().startswith("z") for p in a.only.split(",")):
-        ap.error("not the held-out z- set")
-    a.out.mkdir(parents=True, exist_ok=True)
-    for case in seeds.select(a.only):
+    for case, d, truth in seen_cases(ap, a.only, a.out):
         t0 = time.perf_counter()
-        d = generate.case_dir(case)
-        truth = json.loads((d / "truth.json").read_text())
         inp = diagnosis_input(d, "survey")
         _, per = make_contexts(inp)
         cal, val, _ = split_data(per)

@@ -441,26 +441,50 @@ IMPACT_HP_HZ = 150.0
 IMPACT_TAU_S = 0.01
 
 
+def high_passed_model(r, ext: Extension, rf: dict, v: float):
+    """(high-pass sos, deterministic response, mean square of the random one) of record ``r``
+    above IMPACT_HP_HZ, band-passed as the measurement: ``ext``'s response, and that of the
+    random roughness whose spectrum ``rf`` fitted (:func:`fit_roughness`), over N_ROUGH
+    realisations of the model without its defects (a smooth rail's expected power)."""
+    fs = r.fs
+    hp = signal.butter(4, min(IMPACT_HP_HZ, 0.4 * fs) / (fs / 2), "highpass", output="sos")
+    det = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.run(ext)))
+    shape = shape_from(rf, r, r.fw.f, v)
+    plain = replace(ext, flats=(), joints=(), corrugation=(), hanging=None)
+    rnd = 0.0
+    for k in range(N_ROUGH):
+        a = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.random_run(plain, ROUGH_SEED + k, shape)))
+        rnd = rnd + a * a / N_ROUGH
+    return hp, det, rnd
+
+
+def model_transfer_db(rs, rr, ctx: Ctx, ext: Extension, f) -> np.ndarray:
+    """The model's sleeper/rail transfer [dB] on the Welch frequencies ``f`` (bins of their
+    spacing): the two records' expected powers under a white roughness over ``ctx``'s window
+    (:func:`_white_power`) times their chain factors, band-averaged into the bins. The transfer
+    of the surrogate, which depends on the track, not on the roughness."""
+    df = float(f[1] - f[0])
+    bins = (np.maximum(f - df / 2, 0.0), f + df / 2)
+    pm = []
+    for r in (rs, rr):
+        fw_, Pw = _white_power(r, ctx, ext)
+        pm.append(_band_power(Pw * _chain_gain2(fw_, ext, r.fw.pa.location), fw_, bins))
+    return 10 * np.log10((pm[0] + 1e-300) / (pm[1] + 1e-300))
+
+
 def _impact_vectors(ctx: Ctx, ext: Extension):
     key = ("IMP", ctx.i0, ctx.i1, repr(ext))
     r0 = ctx.recs[0]
     if key in r0.cache:
         return r0.cache[key]
     rf = fit_roughness(ctx, ext)
-    shape_ext = replace(ext, flats=(), joints=(), corrugation=(), hanging=None)
     v = ext.speed if ext.speed is not None else ctx.speed
     parts = []
     for r in ctx.recs:
         fs = r.fs
-        hp = signal.butter(4, min(IMPACT_HP_HZ, 0.4 * fs) / (fs / 2), "highpass", output="sos")
         n = max(int(IMPACT_TAU_S * fs), 1)
         box = np.ones(n) / n
-        det = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.run(ext)))
-        shape = shape_from(rf, r, r.fw.f, v)
-        rnd = 0.0
-        for k in range(N_ROUGH):
-            a = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.random_run(shape_ext, ROUGH_SEED + k, shape)))
-            rnd = rnd + a * a / N_ROUGH
+        hp, det, rnd = high_passed_model(r, ext, rf, v)
         pe = np.convolve(det * det + rnd, box, mode="same")
         pm = np.convolve(sosfiltfilt(hp, r.meas_bp) ** 2, box, mode="same")
         e0 = max(ctx.i0, int(0.15 * fs))

@@ -16,7 +16,7 @@ from scipy import signal
 
 from solvers.diagnosis.causes import REGISTRY
 from solvers.diagnosis.causes.unmodelled_resonance import resonance_search_band
-from solvers.diagnosis.context import Ctx, _band_power, _chain_gain2, _white_power, channel_pair, impulses, sosfiltfilt
+from solvers.diagnosis.context import Ctx, channel_pair, impulses, model_transfer_db, sosfiltfilt
 from solvers.diagnosis.model import Extension
 
 
@@ -197,14 +197,7 @@ def transfer_evidence(per_passage, ext: Extension):
             return None
         rs, rr = recs[pair[0]], recs[pair[1]]
         f, d_meas, coh = measured_transfer(rs.meas_bp, rr.meas_bp, rs.fs)
-        ctx = Ctx(recs, 0, rs.fw.pa.n, vv, tf, "transfer")
-        df = float(f[1] - f[0])
-        bins = (np.maximum(f - df / 2, 0.0), f + df / 2)
-        pm = []
-        for r in (rs, rr):
-            fw_, Pw = _white_power(r, ctx, e_p)
-            pm.append(_band_power(Pw * _chain_gain2(fw_, e_p, r.fw.pa.location), fw_, bins))
-        d_model = 10 * np.log10((pm[0] + 1e-300) / (pm[1] + 1e-300))
+        d_model = model_transfer_db(rs, rr, Ctx(recs, 0, rs.fw.pa.n, vv, tf, "transfer"), e_p, f)
         d_all.append(d_meas - d_model)
         coh_all.append(coh)
     bands = per_passage[0][0][0].bands

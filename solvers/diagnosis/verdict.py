@@ -9,22 +9,18 @@ Thresholds and their reasons: docs/diagnosis.md "Verdict", docs/diagnosis_world2
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 from scipy import ndimage, signal
 from scipy.signal import sosfiltfilt
 
 from solvers.diagnosis.context import (
-    IMPACT_HP_HZ,
     MAX_IMPLAUSIBLE_SHARE,
-    N_ROUGH,
-    ROUGH_SEED,
     Ctx,
     expected_power,
     fit_roughness,
+    high_passed_model,
     plausible_roughness_db,
-    shape_from,
 )
 
 #: Verdict thresholds (docs/diagnosis.md "Verdict"). An event is a 50 ms window whose
@@ -350,19 +346,12 @@ def _hp_powers(ctx: Ctx, ext) -> list[tuple[np.ndarray, np.ndarray]]:
     full = Ctx(ctx.recs, 0, r0.fw.pa.n, ctx.speed, ctx.t_first, ctx.label)
     rf = fit_roughness(full, ext)
     v = ext.speed if ext.speed is not None else ctx.speed
-    plain = replace(ext, flats=(), joints=(), corrugation=(), hanging=None)
     out = []
     for r in ctx.recs:
         fs = r.fs
-        hp = signal.butter(4, min(IMPACT_HP_HZ, 0.4 * fs) / (fs / 2), "highpass", output="sos")
         n = max(int(BURST_WINDOW_S * fs), 1)
         box = np.ones(n) / n
-        det = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.run(ext)))
-        shape = shape_from(rf, r, r.fw.f, v)
-        rnd = 0.0
-        for k in range(N_ROUGH):
-            a = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.random_run(plain, ROUGH_SEED + k, shape)))
-            rnd = rnd + a * a / N_ROUGH
+        hp, det, rnd = high_passed_model(r, ext, rf, v)
         mhp = sosfiltfilt(hp, r.meas_bp)
         pm = np.convolve(mhp ** 2, box, mode="same")
         edge = int(0.1 * fs)

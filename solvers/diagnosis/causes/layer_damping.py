@@ -28,7 +28,7 @@ import numpy as np
 from scipy import optimize
 
 from solvers.diagnosis.causes.base import FactorCause, Fit
-from solvers.diagnosis.context import Ctx, _band_power, _chain_gain2, _white_power, channel_pair
+from solvers.diagnosis.context import Ctx, channel_pair, model_transfer_db
 from solvers.diagnosis.model import Extension
 from solvers.diagnosis.nuisance import fit_unsprung
 from solvers.diagnosis.search import minimize_scalar
@@ -145,13 +145,7 @@ def transfer_levels(ctx: Ctx, ext: Extension):
         w = slice(ctx.i0, ctx.i1)
         rs.cache[key] = measured_transfer(rs.meas_bp[w], rr.meas_bp[w], rs.fs)
     f, d_meas, coh = rs.cache[key]
-    df = float(f[1] - f[0])
-    bins = (np.maximum(f - df / 2, 0.0), f + df / 2)
-    pm = []
-    for r in (rs, rr):
-        fw_, Pw = _white_power(r, ctx, ext)
-        pm.append(_band_power(Pw * _chain_gain2(fw_, ext, r.fw.pa.location), fw_, bins))
-    return f, d_meas, 10 * np.log10((pm[0] + 1e-300) / (pm[1] + 1e-300)), coh
+    return f, d_meas, model_transfer_db(rs, rr, ctx, ext, f), coh
 
 
 def _factors(base: Extension, z) -> Extension:
