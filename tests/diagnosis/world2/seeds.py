@@ -21,7 +21,8 @@ code to be reported: it was run once, on 1f2b527 (docs/diagnosis_world2.md, "Fif
 set"), so the next honest figure needs a sixth set: ``z-`` (added 2026-12-18 at the start of the
 eleventh session, before any helper started and before any of its cases was generated: the
 ``v-`` survey pattern, pairs mixed from both earlier patterns, new draws), run only by the lead
-on the code to be reported. Everything else about a case
+on the code to be reported: it was run once, on 17c51f7 (docs/diagnosis_world2.md, "Sixth held-out
+set"), so the next honest figure needs a seventh set. Everything else about a case
 (parameters, sample rate, units, sign conventions, wheel detector, car types, site) is drawn
 from a generator seeded by the case id, so a case is reproducible from its id alone.
 
