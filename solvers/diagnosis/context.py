@@ -458,6 +458,29 @@ def high_passed_model(r, ext: Extension, rf: dict, v: float):
     return hp, det, rnd
 
 
+#: Channel transfer (docs/diagnosis.md "Channel transfer"): the Welch resolution aimed at [Hz]
+#: (a mount of ζ = 0.02 at 150 Hz has a half-power width of 2ζf = 6 Hz), the coherence below
+#: which a bin says nothing about the transfer (γ² = 0.5: the H1 estimate's random error is
+#: √((1 − γ²)/(2γ² n_d)) ≈ 0.1 of |H| with n_d ≈ 50 averages).
+TRANSFER_DF_HZ = 5.0
+TRANSFER_MIN_COHERENCE = 0.5
+
+
+def measured_transfer(num, den, fs, nperseg=None):
+    """(f [Hz], 20 log10 |H1| [dB], γ² [-]) of channel ``num`` over channel ``den``: the H1
+    estimate S_den,num / S_den,den (Welch, Hann, 50 % overlap; Bendat & Piersol, Random Data,
+    4th ed., §9.2), unbiased by noise on ``num``. Both channels see the same rail roughness
+    under the same wheels, so the roughness's unknown spectrum cancels in H."""
+    if nperseg is None:
+        nperseg = int(2 ** round(math.log2(fs / TRANSFER_DF_HZ)))
+    nperseg = min(nperseg, len(den))
+    f, Pdd = signal.welch(den, fs, nperseg=nperseg)
+    _, Pnn = signal.welch(num, fs, nperseg=nperseg)
+    _, Pdn = signal.csd(den, num, fs, nperseg=nperseg)
+    coh = np.abs(Pdn) ** 2 / np.maximum(Pdd * Pnn, 1e-300)
+    return f, 20 * np.log10(np.abs(Pdn) / np.maximum(Pdd, 1e-300) + 1e-30), coh
+
+
 def model_transfer_db(rs, rr, ctx: Ctx, ext: Extension, f) -> np.ndarray:
     """The model's sleeper/rail transfer [dB] on the Welch frequencies ``f`` (bins of their
     spacing): the two records' expected powers under a white roughness over ``ctx``'s window

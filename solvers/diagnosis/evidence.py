@@ -16,7 +16,8 @@ from scipy import signal
 
 from solvers.diagnosis.causes import REGISTRY
 from solvers.diagnosis.causes.unmodelled_resonance import resonance_search_band
-from solvers.diagnosis.context import Ctx, channel_pair, impulses, model_transfer_db, sosfiltfilt
+from solvers.diagnosis.context import (TRANSFER_DF_HZ, TRANSFER_MIN_COHERENCE, Ctx, channel_pair,  # noqa: F401  (re-exported)
+                                      impulses, measured_transfer, model_transfer_db, sosfiltfilt)
 from solvers.diagnosis.model import Extension
 
 
@@ -95,30 +96,11 @@ def observe(cal: Ctx, val: Ctx, ext: Extension, per_passage):
 
 
 # --------------------------------------------------------------------------- channel transfer
-#: Channel transfer (docs/diagnosis.md "Channel transfer"): the Welch resolution aimed at [Hz]
-#: (a mount of ζ = 0.02 at 150 Hz has a half-power width of 2ζf = 6 Hz), the coherence below
-#: which a bin says nothing about the transfer (γ² = 0.5: the H1 estimate's random error is
-#: √((1 − γ²)/(2γ² n_d)) ≈ 0.1 of |H| with n_d ≈ 50 averages), and the half-width of the local
+#: Channel transfer (docs/diagnosis.md "Channel transfer"): the half-width of the local
 #: baseline the peak's excess is measured from [octaves]: wider than a mount's peak (a factor
 #: 1 ± ζ), narrower than the broad changes a stiffness, damping or void make to the transfer.
-TRANSFER_DF_HZ = 5.0
-TRANSFER_MIN_COHERENCE = 0.5
+#: The Welch resolution and the coherence floor live with :func:`measured_transfer` in context.
 TRANSFER_BASELINE_OCT = 0.5
-
-
-def measured_transfer(num, den, fs, nperseg=None):
-    """(f [Hz], 20 log10 |H1| [dB], γ² [-]) of channel ``num`` over channel ``den``: the H1
-    estimate S_den,num / S_den,den (Welch, Hann, 50 % overlap; Bendat & Piersol, Random Data,
-    4th ed., §9.2), unbiased by noise on ``num``. Both channels see the same rail roughness
-    under the same wheels, so the roughness's unknown spectrum cancels in H."""
-    if nperseg is None:
-        nperseg = int(2 ** round(math.log2(fs / TRANSFER_DF_HZ)))
-    nperseg = min(nperseg, len(den))
-    f, Pdd = signal.welch(den, fs, nperseg=nperseg)
-    _, Pnn = signal.welch(num, fs, nperseg=nperseg)
-    _, Pdn = signal.csd(den, num, fs, nperseg=nperseg)
-    coh = np.abs(Pdn) ** 2 / np.maximum(Pdd * Pnn, 1e-300)
-    return f, 20 * np.log10(np.abs(Pdn) / np.maximum(Pdd, 1e-300) + 1e-30), coh
 
 
 def transfer_peak(f, d_db, coh, f_lo, f_hi, names=("sleeper", "rail"), f_band=None):

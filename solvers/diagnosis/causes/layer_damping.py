@@ -28,7 +28,7 @@ import numpy as np
 from scipy import optimize
 
 from solvers.diagnosis.causes.base import FactorCause, Fit
-from solvers.diagnosis.context import Ctx, channel_pair, model_transfer_db
+from solvers.diagnosis.context import TRANSFER_MIN_COHERENCE, Ctx, channel_pair, measured_transfer, model_transfer_db
 from solvers.diagnosis.model import Extension
 from solvers.diagnosis.nuisance import fit_unsprung
 from solvers.diagnosis.search import minimize_scalar
@@ -132,10 +132,9 @@ CAUSE = LayerDamping()
 # --------------------------------------------------------------------------- the rail seat's transfer
 def transfer_levels(ctx: Ctx, ext: Extension):
     """(f [Hz], measured dB, model dB, coherence) of the sleeper/rail transfer over ``ctx``'s
-    window: the measured H1 (evidence.measured_transfer) and the model's expected power ratio
+    window: the measured H1 (context.measured_transfer) and the model's expected power ratio
     of the two channels under a white roughness with their chain factors (as
     evidence.transfer_evidence does for whole records); None without a sleeper and a rail channel."""
-    from solvers.diagnosis.evidence import measured_transfer
     pair = channel_pair(ctx.recs)
     if pair is None:
         return None
@@ -157,10 +156,9 @@ def _factors(base: Extension, z) -> Extension:
 def transfer_objective(ctx: Ctx, base: Extension):
     """(k, d) ↦ RMS [dB] of measured minus modelled sleeper/rail transfer, its mean removed (a
     channel's sensitivity is no track property), over the coherent bins
-    (evidence.TRANSFER_MIN_COHERENCE) within TRANSFER_SPAN of the model's own transfer peak,
+    (context.TRANSFER_MIN_COHERENCE) within TRANSFER_SPAN of the model's own transfer peak,
     the model ``base`` with its stiffness and damping factors times k and d; None without a
     channel pair or with fewer than 5 such bins."""
-    from solvers.diagnosis.evidence import TRANSFER_MIN_COHERENCE
     t0 = transfer_levels(ctx, base)
     if t0 is None:
         return None
