@@ -775,16 +775,9 @@ def impulses(ctx: Ctx, ext: Extension):
     rf = fit_roughness(full, ext)
     v = ext.speed if ext.speed is not None else ctx.speed
     fs = r.fs
-    hp = signal.butter(4, min(IMPACT_HP_HZ, 0.4 * fs) / (fs / 2), "highpass", output="sos")
     n = max(int(0.004 * fs), 1)
     box = np.ones(n) / n
-    det = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.run(ext)))
-    shape = shape_from(rf, r, r.fw.f, v)
-    plain = replace(ext, flats=(), joints=(), corrugation=(), hanging=None)
-    rnd = 0.0
-    for k in range(N_ROUGH):
-        a = sosfiltfilt(hp, sosfiltfilt(r.sos, r.fw.random_run(plain, ROUGH_SEED + k, shape)))
-        rnd = rnd + a * a / N_ROUGH
+    hp, det, rnd = high_passed_model(r, ext, rf, v)
     # the expectation over a window 5× longer than the impulse (the random realisations'
     # own scatter over 4 ms would otherwise set the threshold)
     pe = np.convolve(det * det, box, mode="same") + np.convolve(rnd, np.ones(5 * n) / (5 * n), mode="same")
