@@ -18,8 +18,8 @@ Per case, round 0 as the diagnosis runs it (the input ``trackvib diagnose`` buil
   "before" = on the gain or agreement basis (what the code without the line basis claimed; the
   line basis is tried only below both), "after" = on any basis.
 
-Each case's result is written as soon as it finishes (``<out>/<case>.json``). The held-out set
-z- is refused.
+Each case's result is written as soon as it finishes (``<out>/<case>.json``). The newest held-out
+set (the last of seeds.SETS) is refused.
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ from solvers.diagnosis import core  # noqa: E402
 from solvers.diagnosis.causes import corrugation as corr  # noqa: E402
 from tests.diagnosis.world2 import generate, seeds  # noqa: E402
 
-ALLOWED = ("t-", "h-", "v-", "w-", "x-", "y-")
+ALLOWED = seeds.SEEN_PREFIXES
 
 
 def run_case(case, fit: bool) -> dict:
@@ -140,7 +140,7 @@ def main(argv=None) -> int:
     if not a.report:
         prefixes = [q.strip() for q in a.only.split(",") if q.strip()]
         if any(not q.startswith(ALLOWED) for q in prefixes):
-            ap.error(f"only the tuning and seen sets ({', '.join(ALLOWED)}): z- is held out")
+            ap.error(f"only the tuning and seen sets ({', '.join(ALLOWED)}): {list(seeds.SETS)[-1]}- is held out")
         a.out.mkdir(parents=True, exist_ok=True)
         for case in seeds.select(a.only):
             if not case.id.startswith(ALLOWED):

@@ -51,6 +51,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", required=True, help="case ids or prefixes, comma-separated (e.g. t-,y-layer_damping)")
     a = ap.parse_args(argv)
+    if any(not q.strip().startswith(seeds.SEEN_PREFIXES) for q in a.only.split(",") if q.strip()):
+        ap.error(f"only the tuning and seen sets ({', '.join(seeds.SEEN_PREFIXES)}): {list(seeds.SETS)[-1]}- is held out")
     print("| case | truth | true damping | true ballast | stiffness alone | stiffness, damping | validated gain | passes |")
     print("|---|---|---|---|---|---|---|---|")
     for c in seeds.select(a.only):

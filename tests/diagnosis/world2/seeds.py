@@ -1,4 +1,4 @@
-"""The cases of world 2: a TUNING set (``t-``) and six HELD-OUT sets (``h-``, ``v-``, ``w-``, ``x-``, ``y-``, ``z-``).
+"""The cases of world 2: a TUNING set (``t-``) and seven HELD-OUT sets (``h-``, ``v-``, ``w-``, ``x-``, ``y-``, ``z-``, ``a-``).
 
 Every case is one hidden cause (a catalogue cause of ``solvers.diagnosis.inputs.CAUSES``),
 ``none`` (a control), an outside-catalogue effect (truth: ``unexplained``) or two catalogue
@@ -22,7 +22,10 @@ set"), so the next honest figure needs a sixth set: ``z-`` (added 2026-12-18 at 
 eleventh session, before any helper started and before any of its cases was generated: the
 ``v-`` survey pattern, pairs mixed from both earlier patterns, new draws), run only by the lead
 on the code to be reported: it was run once, on 17c51f7 (docs/diagnosis_world2.md, "Sixth held-out
-set"), so the next honest figure needs a seventh set. Everything else about a case
+set"), so the next honest figure needs a seventh set: ``a-`` (added 2026-12-18 at the start of
+the twelfth session, before any helper started and before any of its cases was generated: the
+``w-`` survey pattern, pairs [1, 3, 5], new draws, the controls' and outside effects' bands
+shifted again), run only by the lead on the code to be reported. Everything else about a case
 (parameters, sample rate, units, sign conventions, wheel detector, car types, site) is drawn
 from a generator seeded by the case id, so a case is reproducible from its id alone.
 
@@ -42,7 +45,11 @@ CATALOGUE = ("wheel_flat", "rail_joint", "corrugation", "unmodelled_resonance", 
 OUTSIDE = ("drift", "rattle", "loose_sensor")
 #: the sets by id prefix, with the name the benchmark's tables and the CLIs use
 SETS = {"t": "tuning", "h": "held-out", "v": "second held-out", "w": "third held-out",
-        "x": "fourth held-out", "y": "fifth held-out", "z": "sixth held-out"}
+        "x": "fourth held-out", "y": "fifth held-out", "z": "sixth held-out",
+        "a": "seventh held-out"}
+#: the prefixes of the tuning and seen sets: every set but the newest, which only the lead runs,
+#: on the code to be reported (benchmarks that tune refuse anything else)
+SEEN_PREFIXES = tuple(f"{p}-" for p in list(SETS)[:-1])
 BANDS = {"low": (5.0, 12.0), "mid": (12.0, 25.0), "high": (25.0, 40.0)}
 COMBINED = [("wheel_flat", "foundation_stiffness"), ("rail_joint", "sensor_bandwidth"),
             ("corrugation", "layer_damping"), ("speed_error", "unmodelled_resonance"),
@@ -104,6 +111,8 @@ def _cases() -> list[Case]:
     _fresh(out, "y", 1, [("low", False), ("mid", True), ("high", True)], 2, 0, [1, 2, 4], 1, 1)
     # the v- survey pattern, pairs taken from both earlier patterns, other bands
     _fresh(out, "z", 0, [("low", False), ("mid", False), ("high", True)], 1, 1, [0, 2, 4], 0, 1)
+    # the w- survey pattern, pairs [1, 3, 5], the controls' and outside effects' bands shifted again
+    _fresh(out, "a", 1, [("mid", True), ("high", False), ("low", True)], 0, 1, [1, 3, 5], 2, 0)
     return out
 
 
