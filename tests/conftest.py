@@ -30,15 +30,21 @@ Without xdist (``-p no:xdist`` or a plain ``pytest``) the groups only order the 
 group in one stretch). The session services (``RELEASE_EARLY``) are stopped after the last test
 of a worker's run that uses them, not at the end of the session, where they idled on CPU.
 
-Tests on the real ``dask scheduler``/``dask worker`` processes (``dask_cluster``, also behind
-``pg_server``) are marked ``slow``: starting the cluster and the PostgreSQL API takes 20-45 s of
-the first such test on a loaded machine (43 s for test_client_round_trip), outside the fast tier.
+Tests on a Dask cluster are marked ``slow`` (``make test`` runs them, ``make test-fast`` does not:
+the fast tier has "no restarts of real processes", README): on the real ``dask scheduler``/``dask
+worker`` processes (``dask_cluster``, also behind ``pg_server``) starting the cluster and the
+PostgreSQL API takes 20-45 s of the first such test on a loaded machine (43 s for
+test_client_round_trip); the in-process app's LocalCluster (``app_env``: two worker processes that
+import the solvers, restarted by the cancel tests) costs 12 CPU-s in its first test and its 47 tests
+32 CPU-s, 18 % of the fast tier's CPU (docs/testing.md, "Suite cost").
 """
 from __future__ import annotations
 
 import pytest
 
 _SHARED = ("app_env", "dask_cluster")
+#: fixtures that start a Dask cluster: their tests are ``slow`` (the docstring)
+_CLUSTERS = ("app_env", "dask_cluster")
 
 #: The browser tests run in two groups, each on its own worker with its own service and chromium
 #: (session fixtures are per worker; on one worker both groups share them). One group was the
@@ -62,7 +68,7 @@ def _group(item) -> str:
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if "dask_cluster" in getattr(item, "fixturenames", ()):
+        if any(n in getattr(item, "fixturenames", ()) for n in _CLUSTERS):
             item.add_marker(pytest.mark.slow)
         if item.get_closest_marker("xdist_group") is not None:
             continue

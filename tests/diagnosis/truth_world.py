@@ -32,6 +32,7 @@ positive, as the diagnosis model.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 
 import numba
@@ -42,6 +43,18 @@ from solvers.config import (Ballast, Car, Contact, Rail, RailPad, Scenario,
                             Sensor, Sleeper, Track, Train)
 from solvers.contact.hertz import hertz_constant_paper002
 from solvers.timeseries import RailProfile, TimeSeries
+
+#: The names this module is imported under: ``truth_world`` (tests/diagnosis put their folder on
+#: sys.path, as do benchmarks/ and examples/) and ``tests.diagnosis.truth_world`` (tests/e2e).
+#: Whichever comes first is registered under both, so a process holds one module: the compiled
+#: loop (_integrate) is compiled once per process, not once per name (2.3 CPU-s each), its
+#: dataclasses are one class, and numba's cache can be used: a cached kernel rebuilds its
+#: environment by the module name it was compiled under, which then exists in every process
+#: that imports this file (without it, an e2e worker loading the kernel cached by a diagnosis
+#: worker failed with ModuleNotFoundError 'truth_world', commit 39e8d35).
+_NAMES = ("truth_world", "tests.diagnosis.truth_world")
+for _name in _NAMES:
+    sys.modules.setdefault(_name, sys.modules[__name__])
 
 FS = 4096.0           # sensor sample rate [Hz]
 SUB = 8               # integration steps per output sample (dt = 1/(8·4096) s = 30.5 µs)
@@ -283,7 +296,7 @@ def simulate_passage(scn: Scenario, hidden: Hidden, reported_speed: float, seed:
                                   "sleeper_displacement": disp[::SUB][i0:]}
 
 
-@numba.njit(cache=False)  # not cached: the tests import this module under two names (truth_world, tests.diagnosis.truth_world) and a cached kernel rebuilds its environment by the name it was compiled under
+@numba.njit(cache=True)  # cached (tests/diagnosis/__pycache__): the two names of this module are one module (_NAMES)
 def _integrate(Xw_all, r_all, Xa, norm, kn, Phi_s, twozo, om2, dt, C_H,
                q, qd, us, usd, ub, ubd, u1, u1d, u2, u2d, u3, u3d,
                k_p, c_p, kbal, cbal, gap, voidless, m_s, k2, c2, k3, c3, m1w, m2, m3, G,

@@ -42,14 +42,22 @@ CASES = all_cases()
 _SHARED_CACHE = {"solvers.validation.cases_passage", "solvers.validation.cases_rig"}
 
 
+#: cases too long for the edit-test loop (``make test-fast``; ``make test`` runs them): CPU seconds of
+#: the case in a warm test-fast run (docs/testing.md, "Suite cost"): calibration-recovery 8.1 (up to 40
+#: passages in its fit), the largest of the fast tier's tests; the next case, rolland-receptance, 4.7
+SLOW_CASES = {"calibration-recovery"}
+
+
 def _param(c: Case):
     mod = c.func.__module__
     group = mod if mod in _SHARED_CACHE else f"case:{c.id}"   # any other case: on any worker
-    return pytest.param(c.id, id=c.id, marks=pytest.mark.xdist_group(group))
+    marks = [pytest.mark.xdist_group(group)] + ([pytest.mark.slow] if c.id in SLOW_CASES else [])
+    return pytest.param(c.id, id=c.id, marks=marks)
 
 
 def test_every_issue_case_is_registered():
     assert ISSUE_CASES <= set(CASES)
+    assert SLOW_CASES <= set(CASES)   # a renamed case would silently return to the fast tier
     assert set(DETAILS) <= set(CASES) and set(RESULTS) <= set(CASES)
 
 
@@ -73,6 +81,11 @@ def uncatalogued(source: str) -> list[str]:
     out += [f"paper {p}" for p in re.findall(r"paper (00\d)", source)
             if not any(line.startswith(f"### paper {p}") for line in REFERENCES)]
     return out
+
+
+def test_the_slow_cases_are_out_of_the_fast_tier():
+    marks = {c: {m.name for m in _param(CASES[c]).marks} for c in ("calibration-recovery", "rolland-receptance")}
+    assert marks == {"calibration-recovery": {"xdist_group", "slow"}, "rolland-receptance": {"xdist_group"}}, marks
 
 
 def test_every_case_cites_a_listed_reference_and_quantifies_its_tolerance():
