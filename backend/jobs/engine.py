@@ -540,6 +540,14 @@ class Engine:
                 # held by an engine that no longer exists (e.g. a previous process)
                 self.store.requeue_or_fail(job.id, job.engine_key, "the engine lost the task", s.max_attempts)
         for job in self.store.stale(s.heartbeat_timeout):
+            # retire a frozen worker before anything is written: a process stopped inside one of
+            # its transactions (a heartbeat, a claim) holds SQLite's write lock (PostgreSQL: the
+            # job's row lock) until it dies, and the requeue below waits for that lock; only the
+            # restart (the nanny kills the process) lets it through. Retired after the write, it
+            # never was: each requeue waited out the 30 s busy timeout and failed the turn.
+            if job.worker and job.worker in self.worker_addresses and job.worker not in self.suspects \
+                    and self.frozen(job.worker):  # frozen, not merely slow: restart it
+                self._retire(job.worker)
             fut = self.futures.pop(job.id, None)
             if fut is not None:
                 self.client.cancel([fut], force=True)
@@ -547,9 +555,6 @@ class Engine:
                                        f"no heartbeat from worker {job.worker} for {s.heartbeat_timeout:g} s",
                                        s.max_attempts)
             self.notifier.notify(job.id)
-            if job.worker and job.worker in self.worker_addresses and job.worker not in self.suspects \
-                    and self.frozen(job.worker):  # frozen, not merely slow: restart it
-                self._retire(job.worker)
 
     def _retire(self, worker: str) -> None:
         """A worker went silent while Dask still counts it alive (frozen process): dispatch
