@@ -469,6 +469,22 @@ class Engine:
         limit = max(2.0, self.settings.heartbeat_timeout / 2)
         return seen is not None and time.monotonic() - seen[1] > limit
 
+    def _silent(self, worker: str) -> bool:
+        """The scheduler's own word on ``worker`` (one round trip, asked only when a job of it
+        went stale): silent for longer than :meth:`frozen`'s limit by the scheduler's clock.
+
+        :meth:`frozen` sees ``last_seen`` change only at the 2 s refreshes, so it may say
+        "not yet" for up to 2 s after the limit; a stale job found in that gap was re-queued
+        with its frozen worker neither retired nor avoided, and could go straight back to it
+        (where it would wait, ``queued``, for Dask's worker TTL: stale covers running jobs)."""
+        limit = max(2.0, self.settings.heartbeat_timeout / 2)
+        try:
+            silence = self.client.run_on_scheduler(_silence, worker)
+        except Exception:  # the scheduler did not answer: keep to what the refreshes saw
+            log.debug("asking the scheduler about worker %s", worker, exc_info=True)
+            return False
+        return silence is not None and silence > limit
+
     def _room(self) -> Optional[tuple[int, dict, dict]]:
         """(free slots, placement, task config) for a dispatch now, or None: no free slot, or
         every worker suspect (wait for restarts rather than feed a frozen one)."""
@@ -546,7 +562,7 @@ class Engine:
             # restart (the nanny kills the process) lets it through. Retired after the write, it
             # never was: each requeue waited out the 30 s busy timeout and failed the turn.
             if job.worker and job.worker in self.worker_addresses and job.worker not in self.suspects \
-                    and self.frozen(job.worker):  # frozen, not merely slow: restart it
+                    and (self.frozen(job.worker) or self._silent(job.worker)):  # frozen, not merely slow
                 self._retire(job.worker)
             fut = self.futures.pop(job.id, None)
             if fut is not None:
@@ -639,6 +655,12 @@ def _dead_here(owner: str) -> bool:
     except PermissionError:
         return False
     return False
+
+
+def _silence(worker: str, dask_scheduler=None):
+    """Run on the scheduler: seconds since ``worker``'s last heartbeat (None if not connected)."""
+    ws = dask_scheduler.workers.get(worker)
+    return None if ws is None else time.time() - ws.last_seen
 
 
 async def _remove_worker(worker: str, dask_scheduler=None) -> str:

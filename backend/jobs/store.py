@@ -439,19 +439,22 @@ class Store:
             return j
 
     def beat(self, job_id: str, key: str, progress: Optional[float], message: Optional[str]) -> tuple[bool, bool]:
-        """Heartbeat with progress. Returns (still_ours, cancel_requested)."""
+        """Heartbeat with progress. Returns (still_ours, cancel_requested).
+
+        One statement (``UPDATE ... RETURNING``) on a plain connection, so the write lock
+        (SQLite: the whole database's; PostgreSQL: the row's) is held from the UPDATE to the
+        COMMIT only, not across an ORM session and a second SELECT: a worker process frozen
+        (SIGSTOPped) while it holds the lock blocks every writer until it is killed, and the
+        beat, twice a second, is most of the time a worker spends in a transaction."""
         vals = {"heartbeat_at": utcnow()}
         if progress is not None:
             vals["progress"] = float(min(max(progress, 0.0), 1.0))
         if message is not None:
             vals["message"] = message[:2000]
-        with self.Session.begin() as s:
-            r = s.execute(update(Job).where(Job.id == job_id, Job.engine_key == key, Job.state == "running")
-                          .values(**vals))
-            if r.rowcount == 0:
-                return False, False
-            c = s.scalar(select(Job.cancel_requested).where(Job.id == job_id))
-            return True, bool(c)
+        with self.engine.begin() as c:
+            row = c.execute(update(Job).where(Job.id == job_id, Job.engine_key == key, Job.state == "running")
+                            .values(**vals).returning(Job.cancel_requested)).first()
+        return (False, False) if row is None else (True, bool(row[0]))
 
     def finish(self, job_id: str, key: str, state: str, message: str = "", error: str = "",
                metrics: Optional[dict] = None, result_dir: Optional[str] = None) -> bool:
