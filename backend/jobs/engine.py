@@ -40,7 +40,11 @@ that Dask still counts alive) the worker becomes *suspect*: no job is dispatched
 it is restarted through its nanny (or removed from the scheduler). It is trusted again after
 a successful restart, once it is gone from the scheduler, or after three heartbeat timeouts.
 A worker that is only slow (a loaded machine) keeps heartbeating and is left alone; a
-frozen one gets no new job even before any job's heartbeat times out.
+frozen one gets no new job even before any job's heartbeat times out. When a job goes stale
+and the 2 s refreshes have not yet seen its worker frozen, the scheduler is asked (its clock).
+The worker is retired *before* the job is re-queued: a process stopped inside one of its
+transactions holds SQLite's write lock (PostgreSQL: the job's row lock), and every write,
+the requeue's included, waits until the restart kills it.
 """
 from __future__ import annotations
 
