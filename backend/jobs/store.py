@@ -445,7 +445,7 @@ class Store:
         (SQLite: the whole database's; PostgreSQL: the row's) is held from the UPDATE to the
         COMMIT only, not across an ORM session and a second SELECT: a worker process frozen
         (SIGSTOPped) while it holds the lock blocks every writer until it is killed, and the
-        beat, twice a second, is most of the time a worker spends in a transaction."""
+        beat (every ``heartbeat_interval``) is a running worker's most frequent transaction."""
         vals = {"heartbeat_at": utcnow()}
         if progress is not None:
             vals["progress"] = float(min(max(progress, 0.0), 1.0))
