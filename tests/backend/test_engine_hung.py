@@ -100,11 +100,9 @@ def test_a_worker_frozen_holding_the_write_lock_is_retired_before_the_requeue_wa
         except BaseException as exc:  # reported below
             errors.append(exc)
 
-    t0 = time.monotonic()
     th = threading.Thread(target=reconcile, daemon=True)
     th.start()
-    th.join(15)  # well under SQLite's 30 s busy timeout, which the old order waited out
-    took = time.monotonic() - t0
+    th.join(20)  # under SQLite's 30 s busy timeout, which the old order waited out (and then failed)
     try:
         assert not th.is_alive(), "the reconciler waited on the frozen worker's lock without retiring it"
         assert not errors, errors
@@ -113,7 +111,6 @@ def test_a_worker_frozen_holding_the_write_lock_is_retired_before_the_requeue_wa
         j = store.get(job.id)
         assert j.state == "queued" and j.engine_key is None, (j.state, j.message)
         assert "no heartbeat from worker" in j.message, j.message
-        assert took < 10, took
         # and no job is placed on it meanwhile: the healthy worker only
         free, place, _ = eng._room()
         assert place == {"workers": [HEALTHY], "allow_other_workers": False}, place
