@@ -40,7 +40,11 @@ that Dask still counts alive) the worker becomes *suspect*: no job is dispatched
 it is restarted through its nanny (or removed from the scheduler). It is trusted again after
 a successful restart, once it is gone from the scheduler, or after three heartbeat timeouts.
 A worker that is only slow (a loaded machine) keeps heartbeating and is left alone; a
-frozen one gets no new job even before any job's heartbeat times out.
+frozen one gets no new job even before any job's heartbeat times out. When a job goes stale
+and the 2 s refreshes have not yet seen its worker frozen, the scheduler is asked (its clock).
+The worker is retired *before* the job is re-queued: a process stopped inside one of its
+transactions holds SQLite's write lock (PostgreSQL: the job's row lock), and every write,
+the requeue's included, waits until the restart kills it.
 """
 from __future__ import annotations
 
@@ -469,6 +473,22 @@ class Engine:
         limit = max(2.0, self.settings.heartbeat_timeout / 2)
         return seen is not None and time.monotonic() - seen[1] > limit
 
+    def _silent(self, worker: str) -> bool:
+        """The scheduler's own word on ``worker`` (one round trip, asked only when a job of it
+        went stale): silent for longer than :meth:`frozen`'s limit by the scheduler's clock.
+
+        :meth:`frozen` sees ``last_seen`` change only at the 2 s refreshes, so it may say
+        "not yet" for up to 2 s after the limit; a stale job found in that gap was re-queued
+        with its frozen worker neither retired nor avoided, and could go straight back to it
+        (where it would wait, ``queued``, for Dask's worker TTL: stale covers running jobs)."""
+        limit = max(2.0, self.settings.heartbeat_timeout / 2)
+        try:
+            silence = self.client.run_on_scheduler(_silence, worker)
+        except Exception:  # the scheduler did not answer: keep to what the refreshes saw
+            log.debug("asking the scheduler about worker %s", worker, exc_info=True)
+            return False
+        return silence is not None and silence > limit
+
     def _room(self) -> Optional[tuple[int, dict, dict]]:
         """(free slots, placement, task config) for a dispatch now, or None: no free slot, or
         every worker suspect (wait for restarts rather than feed a frozen one)."""
@@ -540,6 +560,14 @@ class Engine:
                 # held by an engine that no longer exists (e.g. a previous process)
                 self.store.requeue_or_fail(job.id, job.engine_key, "the engine lost the task", s.max_attempts)
         for job in self.store.stale(s.heartbeat_timeout):
+            # retire a frozen worker before anything is written: a process stopped inside one of
+            # its transactions (a heartbeat, a claim) holds SQLite's write lock (PostgreSQL: the
+            # job's row lock) until it dies, and the requeue below waits for that lock; only the
+            # restart (the nanny kills the process) lets it through. Retired after the write, it
+            # never was: each requeue waited out the 30 s busy timeout and failed the turn.
+            if job.worker and job.worker in self.worker_addresses and job.worker not in self.suspects \
+                    and (self.frozen(job.worker) or self._silent(job.worker)):  # frozen, not merely slow
+                self._retire(job.worker)
             fut = self.futures.pop(job.id, None)
             if fut is not None:
                 self.client.cancel([fut], force=True)
@@ -547,9 +575,6 @@ class Engine:
                                        f"no heartbeat from worker {job.worker} for {s.heartbeat_timeout:g} s",
                                        s.max_attempts)
             self.notifier.notify(job.id)
-            if job.worker and job.worker in self.worker_addresses and job.worker not in self.suspects \
-                    and self.frozen(job.worker):  # frozen, not merely slow: restart it
-                self._retire(job.worker)
 
     def _retire(self, worker: str) -> None:
         """A worker went silent while Dask still counts it alive (frozen process): dispatch
@@ -634,6 +659,12 @@ def _dead_here(owner: str) -> bool:
     except PermissionError:
         return False
     return False
+
+
+def _silence(worker: str, dask_scheduler=None):
+    """Run on the scheduler: seconds since ``worker``'s last heartbeat (None if not connected)."""
+    ws = dask_scheduler.workers.get(worker)
+    return None if ws is None else time.time() - ws.last_seen
 
 
 async def _remove_worker(worker: str, dask_scheduler=None) -> str:
