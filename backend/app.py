@@ -25,7 +25,7 @@ from .api.errors import RequestError, clean_errors
 from .api.routes import jobs, measurements, meta
 from .core.offload import Offload
 from .core.settings import Settings
-from .jobs.engine import Engine
+from .jobs.engine import make_engine
 from .jobs.store import Store
 
 log = logging.getLogger("trackvib")
@@ -200,7 +200,7 @@ def create_app(settings: Optional[Settings] = None, *, start_engine: bool = True
         store = Store(settings.database_url)
         app.state.store = store
         app.state.local_user = store.ensure_user(settings.local_user) if not settings.keys_required else None
-        engine = Engine(settings, store)
+        engine = make_engine(settings, store)
         engine.notifier.bind(asyncio.get_running_loop())
         if settings.embedded:  # the workers are on this host: they can tell the waiters directly
             await engine.notifier.listen()

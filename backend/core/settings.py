@@ -7,6 +7,7 @@
 | DASK_SCHEDULER_ADDRESS       | none: embedded LocalCluster on 127.0.0.1  |
 | TRACKVIB_HOST / _PORT        | 127.0.0.1 / 8000                          |
 | TRACKVIB_WORKERS             | 2 local worker processes (1 thread each)  |
+| TRACKVIB_ENGINE              | ``pool`` (embedded: own worker processes); ``dask``: a LocalCluster |
 | TRACKVIB_UPLOAD_LIMIT        | 64 MiB per upload                         |
 | TRACKVIB_QUEUE_LIMIT         | 1000 queued jobs, then 429                |
 | TRACKVIB_CONCURRENCY         | jobs in the engine at once (default: workers) |
@@ -26,7 +27,7 @@ from __future__ import annotations
 
 import ipaddress
 from pathlib import Path
-from typing import Optional
+from typing import Literal, Optional
 
 from pydantic import AliasChoices, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -55,7 +56,10 @@ class Settings(BaseSettings):
         description="tcp://host:port of a running Dask scheduler; None: embedded LocalCluster [-]")
     host: str = Field("127.0.0.1", description="Bind address of the API [-]")
     port: int = Field(8000, ge=0, le=65535, description="Port of the API [-]")
-    workers: int = Field(2, ge=1, le=256, description="Worker processes of the embedded LocalCluster (one thread each) [-]")
+    workers: int = Field(2, ge=1, le=256, description="Worker processes of the embedded engine (one job at a time each) [-]")
+    engine: Literal["pool", "dask"] = Field(
+        "pool", description="Embedded mode's engine: 'pool' (the API's own worker processes, fed over pipes) or "
+                            "'dask' (a Dask LocalCluster, as before); ignored with DASK_SCHEDULER_ADDRESS [-]")
     upload_limit: int = Field(64 * 1024 * 1024, gt=0, description="Largest accepted upload [bytes]")
     queue_limit: int = Field(1000, ge=1, description="Queued jobs beyond which submissions get 429 [-]")
     concurrency: Optional[int] = Field(None, ge=1, description="Jobs handed to the engine at once; None: number of worker threads [-]")

@@ -42,7 +42,14 @@ class WrongDatabase(RuntimeError):
     and the job went round the queue forever)."""
 
 
+#: In a worker process of the embedded pool engine (:mod:`backend.jobs.pool`): its address,
+#: cancel channel and fan-out (``None`` on a Dask worker or in a direct call).
+LOCAL = None
+
+
 def _worker_address() -> str:
+    if LOCAL is not None:
+        return LOCAL.address
     try:
         from distributed import get_worker
         return get_worker().address
@@ -51,6 +58,8 @@ def _worker_address() -> str:
 
 
 def _event(name: str):
+    if LOCAL is not None:
+        return LOCAL.event(name)
     try:
         from distributed import Event, get_worker
         get_worker()
@@ -195,6 +204,8 @@ def run_part_task(part: Any, job_id: str, modules: list[str], checkpoint: Option
 
 
 def _run_fanout(scenario, parts: list, job_id: str, key: str, modules: list[str], res_dir: Path, mon: _Monitor):
+    if LOCAL is not None:  # the pool engine hands the parts to its idle workers
+        return LOCAL.fanout(scenario, parts, job_id, key, modules, res_dir, mon)
     from distributed import as_completed, worker_client
     from solvers import run as srun
     n = len(parts)

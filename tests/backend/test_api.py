@@ -182,20 +182,34 @@ def test_cancel_queued_job(c, A):
 def test_task_arguments_carry_no_database_url(c, A, app_env):
     """The Dask scheduler holds every task's arguments in clear (a broker would store them):
     the database URL, which for PostgreSQL can carry a password, is not among them; the
-    workers open the database of their own environment (set on the LocalCluster's nannies)."""
+    workers open the database of their own environment (set on the LocalCluster's nannies, or
+    on the pool engine's worker processes when they start). The pool engine's messages to its
+    workers are checked the same way."""
     engine, settings = app_env["app"].state.engine, app_env["settings"]
     seen = []
-    real = engine.client.submit
+    if getattr(engine, "kind", "dask") == "pool":  # the pool engine's messages to its workers
+        from backend.jobs import pool
+        real_send = pool._Slot.send
 
-    def spy(fn, *args, **kw):
-        seen.append((getattr(fn, "__name__", ""), args, kw))
-        return real(fn, *args, **kw)
-    engine.client.submit = spy
+        def spy_send(slot, msg):
+            if msg[0] == "run":
+                seen.append(("execute_job", msg[2:], {}))
+            return real_send(slot, msg)
+        pool._Slot.send = spy_send
+        undo = lambda: setattr(pool._Slot, "send", real_send)  # noqa: E731
+    else:
+        real = engine.client.submit
+
+        def spy(fn, *args, **kw):
+            seen.append((getattr(fn, "__name__", ""), args, kw))
+            return real(fn, *args, **kw)
+        engine.client.submit = spy
+        undo = lambda: delattr(engine.client, "submit")  # noqa: E731  (the Client's own method again)
     try:
         j = submit(c, A, steps=1, dt=0.01, probe="db-url")
         done = wait_job(c, j["id"], A)
     finally:
-        del engine.client.submit  # the Client's own method again
+        undo()
     assert done["state"] == "succeeded", done  # the worker found the database without being told
     calls = [(a, kw) for name, a, kw in seen if name == "execute_job"]
     assert calls, seen
