@@ -33,8 +33,9 @@ def test_workers_import_the_analyses_before_they_take_a_job_also_after_a_restart
     """Was: a worker imported the solvers at its first job, so the first job of a fresh cluster and
     the first one on a worker restarted after a cancel waited for the imports (a long poll of a
     0.5 s job took 11.8 s on a loaded machine). Now a worker plug-in imports them on every worker
-    (the engine waits for that at its start), and a restarted one starts them when it registers."""
-    app, s = _app(tmp_path)
+    (the engine waits for that at its start), and a restarted one starts them when it registers.
+    The Dask engine (``engine="dask"``); the pool engine's workers: the next test."""
+    app, s = _app(tmp_path, engine="dask")
     with TestClient(app, base_url="http://127.0.0.1") as c:
         engine = app.state.engine
         seen = engine.client.run(_imported)
@@ -54,6 +55,35 @@ def test_workers_import_the_analyses_before_they_take_a_job_also_after_a_restart
         r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 60}).json()
         assert r["state"] == "succeeded", r
         assert time.monotonic() - t0 < 10, r
+
+
+@pytest.mark.slow  # an app with its own worker processes, one of them killed and replaced
+def test_pool_workers_import_the_analyses_before_they_take_a_job_also_a_replaced_one(tmp_path):
+    """The pool engine (embedded default): its workers import the analyses when they start (the
+    engine waits for the first ones), and a worker that died is replaced by one that imports them
+    too; a job on the replacement then starts without waiting for imports."""
+    import os
+    import signal
+    app, s = _app(tmp_path)
+    with TestClient(app, base_url="http://127.0.0.1") as c:
+        engine = app.state.engine
+        assert engine.kind == "pool"
+        (slot,) = engine.slots
+        assert slot.warm.is_set()  # before the app served its first request
+        old = slot.proc.pid
+        os.kill(old, signal.SIGKILL)
+        end = time.monotonic() + 120
+        while time.monotonic() < end and (engine.slots[0] is slot or not engine.slots[0].warm.is_set()):
+            time.sleep(0.2)
+        new = engine.slots[0]
+        assert new is not slot and new.warm.is_set() and new.proc.pid != old
+        assert c.get("/api/v1/health").json()["workers"] == 1
+        t0 = time.monotonic()
+        j = c.post("/api/v1/jobs", json={"scenario": base_scenario(steps=10, dt=0.05)}).json()
+        r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 60}).json()
+        assert r["state"] == "succeeded", r
+        assert time.monotonic() - t0 < 10, r
+        assert app.state.store.get(j["id"]).worker == new.address == f"local-0-{new.proc.pid}"
 
 
 @pytest.mark.slow  # an app with its own LocalCluster: 5.9 CPU-s of the fast tier (issue 17)
