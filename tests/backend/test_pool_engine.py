@@ -1,0 +1,81 @@
+"""The embedded pool engine (backend/jobs/pool.py): chosen by the settings, and the guarantees of
+its own code that the shared engine tests (test_api, test_faults, test_lifecycle) do not reach:
+the cancel channel's run serials and a frozen (SIGSTOPped) worker."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+from fastapi.testclient import TestClient
+
+from backend.app import create_app
+from backend.core.settings import Settings
+from backend.jobs.engine import Engine, make_engine
+from backend.jobs.store import Store
+from tests.backend.conftest import base_scenario
+
+
+def test_embedded_mode_runs_on_the_pool_unless_dask_is_asked_for(tmp_path, monkeypatch):
+    from backend.jobs.pool import PoolEngine
+    store = Store(f"sqlite:///{tmp_path / 'db.sqlite'}")
+    monkeypatch.delenv("TRACKVIB_ENGINE", raising=False)
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
+    assert Settings(data_dir=tmp_path).engine == "pool"
+    assert type(make_engine(Settings(data_dir=tmp_path), store)) is PoolEngine
+    monkeypatch.setenv("TRACKVIB_ENGINE", "dask")
+    assert type(make_engine(Settings(data_dir=tmp_path), store)) is Engine  # the LocalCluster, as before
+    monkeypatch.setenv("TRACKVIB_ENGINE", "pool")
+    ext = Settings(data_dir=tmp_path, dask_scheduler_address="tcp://127.0.0.1:8786")
+    assert type(make_engine(ext, store)) is Engine  # an external cluster is always Dask's
+    monkeypatch.setenv("TRACKVIB_ENGINE", "celery")
+    with pytest.raises(ValueError, match="engine"):
+        Settings(data_dir=tmp_path)
+
+
+def test_a_cancel_reaches_only_the_run_it_was_meant_for():
+    """The worker's cancel channel holds the serial of the run to stop: a cancel set for a run
+    that has already ended does not stop the next run on that worker."""
+    import multiprocessing
+
+    from backend.jobs.pool import _CancelFlag
+    value = multiprocessing.get_context("spawn").Value("q", 0, lock=False)
+    first, second = _CancelFlag(value, 7), _CancelFlag(value, 8)
+    assert not first.is_set() and not second.is_set()
+    value.value = 7
+    assert first.is_set() and not second.is_set()
+
+
+@pytest.mark.slow  # an app with its own worker process, frozen and replaced: ~15 s
+def test_a_sigstopped_pool_worker_loses_its_job_and_is_replaced(tmp_path):
+    """A worker process that is stopped (SIGSTOP) stops heartbeating: after heartbeat_timeout
+    its job is re-queued, the frozen process is killed and a new one runs the job to the end
+    (second attempt)."""
+    s = Settings(data_dir=tmp_path / "data", workers=1, analysis_modules=["jobdouble"], request_workers=1,
+                 poll_interval=0.1, heartbeat_interval=0.3, heartbeat_timeout=3.0)
+    app = create_app(s)
+    with TestClient(app, base_url="http://127.0.0.1") as c:
+        engine = app.state.engine
+        (slot,) = engine.slots
+        j = c.post("/api/v1/jobs", json={"scenario": base_scenario(steps=30, dt=0.1)}).json()
+        end = time.monotonic() + 30
+        while c.get(f"/api/v1/jobs/{j['id']}").json()["state"] != "running":
+            assert time.monotonic() < end
+            time.sleep(0.05)
+        os.kill(slot.proc.pid, signal.SIGSTOP)
+        try:
+            end = time.monotonic() + 90
+            while True:
+                r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 5}).json()
+                if r["state"] in ("succeeded", "failed", "cancelled") or time.monotonic() > end:
+                    break
+        finally:
+            try:
+                os.kill(slot.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        assert r["state"] == "succeeded" and r["attempts"] == 2, r
+        new = engine.slots[0]
+        assert new is not slot and not slot.proc.is_alive()
+        assert app.state.store.get(j["id"]).worker == new.address
