@@ -52,6 +52,10 @@ log = logging.getLogger("trackvib.pool")
 
 _CTX = multiprocessing.get_context("spawn")
 
+#: deaths of a helper worker running one part before the part fails (Dask's
+#: ``distributed.scheduler.allowed-failures`` default)
+PART_DEATHS = 3
+
 
 class _Slot:
     """One worker process and what it runs."""
@@ -99,10 +103,21 @@ class _Fanout:
         self.parts = {p[0]: p for p in parts}    # i -> (i, part, checkpoint)
         self.pending = collections.deque(parts)
         self.coordinator_waiting = False
+        self.deaths: dict[int, int] = {}
 
     def requeue(self, i: int) -> None:
         """A part whose worker died: the coordinator runs it if it waits for work, else the
-        next idle worker."""
+        next idle worker; after :data:`PART_DEATHS` deaths the coordinator gets the part's
+        failure (Dask's ``KilledWorker`` after its ``allowed-failures``), so the job fails
+        rather than kill workers for ever."""
+        self.deaths[i] = self.deaths.get(i, 0) + 1
+        if self.deaths[i] >= PART_DEATHS and not self.slot.dead:
+            try:
+                self.slot.send(("result", i, False, f"KilledWorker: the worker running part {i} died "
+                                                    f"{self.deaths[i]} times"))
+                return
+            except OSError:
+                pass
         if self.coordinator_waiting and not self.slot.dead:
             self.coordinator_waiting = False
             try:

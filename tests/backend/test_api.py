@@ -196,7 +196,7 @@ def test_task_arguments_carry_no_database_url(c, A, app_env):
                 seen.append(("execute_job", msg[2:], {}))
             return real_send(slot, msg)
         pool._Slot.send = spy_send
-        undo = lambda: setattr(pool._Slot, "send", real_send)  # noqa: E731
+        undo = lambda: setattr(pool._Slot, "send", real_send)
     else:
         real = engine.client.submit
 
@@ -204,7 +204,7 @@ def test_task_arguments_carry_no_database_url(c, A, app_env):
             seen.append((getattr(fn, "__name__", ""), args, kw))
             return real(fn, *args, **kw)
         engine.client.submit = spy
-        undo = lambda: delattr(engine.client, "submit")  # noqa: E731  (the Client's own method again)
+        undo = lambda: delattr(engine.client, "submit")  # the Client's own method again
     try:
         j = submit(c, A, steps=1, dt=0.01, probe="db-url")
         done = wait_job(c, j["id"], A)
