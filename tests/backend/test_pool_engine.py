@@ -79,3 +79,35 @@ def test_a_sigstopped_pool_worker_loses_its_job_and_is_replaced(tmp_path):
         new = engine.slots[0]
         assert new is not slot and not slot.proc.is_alive()
         assert app.state.store.get(j["id"]).worker == new.address
+
+
+class _FakeSlot:
+    dead = False
+
+    def __init__(self):
+        self.sent = []
+
+    def send(self, msg):
+        self.sent.append(msg)
+
+
+def test_a_part_whose_worker_died_runs_again_and_fails_after_three_deaths():
+    """A fan-out part whose worker died goes back to the pending parts (or straight to the
+    coordinator when it waits for work); at the third death the coordinator gets the part's
+    failure, as Dask's KilledWorker after its allowed failures, so the job cannot kill workers
+    for ever."""
+    from backend.jobs.pool import PART_DEATHS, _Fanout
+    coord = _FakeSlot()
+    fo = _Fanout(coord, 5, "j1", [(0, "p0", "cp0"), (1, "p1", "cp1")], [])
+    fo.pending.clear()  # both handed out
+    fo.requeue(1)
+    assert list(fo.pending) == [(1, "p1", "cp1")] and coord.sent == []
+    fo.pending.clear()
+    fo.coordinator_waiting = True
+    fo.requeue(1)
+    assert coord.sent == [("give", 1)] and not fo.pending and not fo.coordinator_waiting
+    assert PART_DEATHS == 3
+    fo.requeue(1)
+    (what, i, ok, text), = coord.sent[1:]
+    assert (what, i, ok) == ("result", 1, False) and "KilledWorker" in text and "3 times" in text
+    assert not fo.pending
