@@ -72,7 +72,8 @@ def cmd_serve(args) -> int:
                if exc.errno == errno.EADDRINUSE else exc.strerror or str(exc))
         print(f"trackvib serve: error: cannot listen on {s.host}:{s.port}: {why}", file=sys.stderr)
         return 2
-    where = "embedded LocalCluster" if s.embedded else s.dask_scheduler_address
+    where = (("embedded worker processes" if s.engine == "pool" else "embedded LocalCluster") if s.embedded
+             else s.dask_scheduler_address)
     print(f"trackvib serve: http://{s.host}:{s.port}  data {s.data_dir.resolve()}  engine {where}"
           f"  keys {'required' if s.keys_required else 'not required (local user)'}", file=sys.stderr)
     # h11 answering an oversized request line/header block with 414/431 and a lingering close
@@ -300,7 +301,7 @@ def add_commands(subparsers) -> None:
     _db_opts(p)
     p.add_argument("--host", default=None, help="bind address (default 127.0.0.1; elsewhere requires API keys)")
     p.add_argument("--port", type=int, default=None, help="port (default 8000)")
-    p.add_argument("--workers", type=int, default=None, help="local Dask worker processes (default 2)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default 2)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address (DASK_SCHEDULER_ADDRESS); default: embedded")
     p.add_argument("--log-level", default="warning")
     p.set_defaults(func=cmd_serve)

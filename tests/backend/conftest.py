@@ -242,7 +242,8 @@ def pg_server(dask_cluster, pg_url, tmp_path_factory):
 # ------------------------------------------------------------------ in-process app
 @pytest.fixture(scope="session")
 def app_env(tmp_path_factory):
-    """The app in-process (TestClient) on an embedded LocalCluster of 2 workers, keys required,
+    """The app in-process (TestClient) on the embedded engine's 2 workers (the pool engine by
+    default, a LocalCluster with ``TRACKVIB_ENGINE=dask``), keys required,
     with users alice and bob."""
     from fastapi.testclient import TestClient
 

@@ -1,4 +1,5 @@
-"""REST API on an in-process app with a real embedded LocalCluster (2 worker processes)."""
+"""REST API on an in-process app with the real embedded engine (2 worker processes: the pool
+engine by default; ``TRACKVIB_ENGINE=dask`` runs the same tests on a LocalCluster)."""
 from __future__ import annotations
 
 import datetime

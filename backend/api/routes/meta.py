@@ -39,7 +39,7 @@ async def health(request: Request, store: Store = Depends(get_store)) -> Health:
     elif eng.error:
         ok, detail = False, detail or f"engine: {eng.error}"
     elif workers == 0:
-        ok, detail = False, detail or "engine: no Dask worker connected; jobs wait in the queue"
+        ok, detail = False, detail or "engine: no worker connected; jobs wait in the queue"
     role = eng.role if eng is not None and eng.ready.is_set() else "standby"
     if ok and role == "standby":
         detail = f"standby: the engine of {eng.lease_holder or 'another API process'} runs the jobs of this database"
