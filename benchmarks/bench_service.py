@@ -2,7 +2,7 @@
 
     python benchmarks/bench_service.py [--quick]
 
-Each part starts a real ``trackvib serve`` (uvicorn subprocess, embedded LocalCluster,
+Each part starts a real ``trackvib serve`` (uvicorn subprocess, embedded engine,
 SQLite WAL) in a temporary data directory. The job is the engine's test double
 (``tests/backend/jobdouble.py``, loaded on the workers through
 ``TRACKVIB_ANALYSIS_MODULES``): a "trivial job" does no physics, so the figures are the
@@ -28,7 +28,10 @@ service's own cost (HTTP, database, Dask, result files), not a solver's.
    35-48 ms median, 45-84 ms p95; the p95 of two copies of one code differs by 5-8 ms (A/A).
    Sixth round (uvloop for uvicorn, uvloop for uvicorn and Dask, httptools; main under its own
    venv with ``--other-python``) at load 3-5: median ratio to main 0.98-1.02 per variant (24 runs; A/A 0.98-1.07), main 35-64 ms
-   median; none adopted.
+   median; none adopted. Seventh round (embedded mode on the pool engine, backend/jobs/pool.py,
+   instead of a LocalCluster; ``TRACKVIB_ENGINE=dask`` for the old one) at load 13-14: 0.86-0.99 of
+   main's median in three runs, p95 lower in each, queued -> started 9-10 ms -> 3 ms, the
+   service's CPU per job 56-57 -> 41-42 ms.
    ``--other-first`` starts the other checkout's service first (run both orders);
    ``--other-python`` runs the other checkout under its own interpreter (compare a dependency). The tables
    are in docs/architecture.md ("where the time goes").
