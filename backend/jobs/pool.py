@@ -74,6 +74,7 @@ class _Slot:
         self.run: Optional[tuple] = None   # ("job", serial, job_id, key) or ("part", serial, job_id, i)
         self.warm = threading.Event()
         self.dead = False
+        self.stopped_since: Optional[float] = None  # monotonic time it was first seen stopped
         self.send_lock = threading.Lock()
 
     def send(self, msg) -> None:
@@ -195,11 +196,32 @@ class PoolEngine(Engine):
 
     # ------------------------------------------------------------------ info
     def _refresh(self) -> None:
+        """Workers for health and capacity (every turn: no round trip); every 2 s, stopped
+        (SIGSTOPped) processes: a worker stopped for half the heartbeat timeout (at least 2 s)
+        gets no new job meanwhile and is then killed and replaced, as the Dask engine restarts
+        a worker that stopped heartbeating the scheduler, also when it holds no job (a job sent
+        to it would wait unclaimed, with no heartbeat to time out)."""
         with self._lock:
             live = [sl for sl in self.slots if not sl.dead and sl.proc.is_alive()]
             self.worker_addresses = {sl.address for sl in live}
         self.workers = len(live)
         self.threads = max(1, len(self.slots))
+        now = time.monotonic()
+        if now - self._refreshed < 2.0:
+            return
+        self._refreshed = now
+        limit = max(2.0, self.settings.heartbeat_timeout / 2)
+        for slot in live:
+            if not slot.stopped():
+                slot.stopped_since = None
+                continue
+            if slot.stopped_since is None:
+                slot.stopped_since = now
+                log.warning("worker %s is stopped; no job goes there", slot.address)
+            elif now - slot.stopped_since > limit:
+                log.warning("worker %s stopped for %.0f s; killing it, another takes its place",
+                            slot.address, now - slot.stopped_since)
+                slot.kill()  # its sentinel: _died re-queues what it held and starts the new process
 
     def frozen(self, worker: str) -> bool:
         with self._lock:
@@ -232,7 +254,7 @@ class PoolEngine(Engine):
     def _feed(self) -> None:
         """Give idle workers the dispatched jobs, then the fan-outs' parts (under the lock)."""
         for slot in self.slots:
-            if slot.dead or slot.run is not None:
+            if slot.dead or slot.run is not None or slot.stopped_since is not None:
                 continue
             while self._waiting:
                 job_id, key, cfg = self._waiting.popleft()

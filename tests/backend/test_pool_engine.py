@@ -111,3 +111,32 @@ def test_a_part_whose_worker_died_runs_again_and_fails_after_three_deaths():
     (what, i, ok, text), = coord.sent[1:]
     assert (what, i, ok) == ("result", 1, False) and "KilledWorker" in text and "3 times" in text
     assert not fo.pending
+
+
+@pytest.mark.slow  # an app with its own worker process, frozen while idle and replaced: ~15 s
+def test_an_idle_sigstopped_pool_worker_is_replaced_and_the_job_sent_to_it_runs(tmp_path):
+    """A worker stopped while it holds no job has no heartbeat to time out: the engine sees the
+    stopped process itself, sends it nothing more, and after half the heartbeat timeout (at
+    least 2 s) kills and replaces it; a job submitted meanwhile runs on the new process."""
+    s = Settings(data_dir=tmp_path / "data", workers=1, analysis_modules=["jobdouble"], request_workers=1,
+                 poll_interval=0.1, heartbeat_interval=0.3, heartbeat_timeout=3.0)
+    app = create_app(s)
+    with TestClient(app, base_url="http://127.0.0.1") as c:
+        engine = app.state.engine
+        (slot,) = engine.slots
+        os.kill(slot.proc.pid, signal.SIGSTOP)
+        try:
+            j = c.post("/api/v1/jobs", json={"scenario": base_scenario(steps=2, dt=0.05)}).json()
+            end = time.monotonic() + 90
+            while True:
+                r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 5}).json()
+                if r["state"] in ("succeeded", "failed", "cancelled") or time.monotonic() > end:
+                    break
+        finally:
+            try:
+                os.kill(slot.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        assert r["state"] == "succeeded" and r["attempts"] == 1, r
+        assert engine.slots[0] is not slot and not slot.proc.is_alive()
+        assert app.state.store.get(j["id"]).worker == engine.slots[0].address
