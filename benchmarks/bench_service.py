@@ -57,6 +57,7 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Optional
 
 import httpx
 import psutil
@@ -185,7 +186,8 @@ def bench_latency(n: int) -> dict:
             "phases_median_ms": phases}
 
 
-def bench_latency_against(n: int, other: Path, other_first: bool = False, other_python: str = sys.executable) -> dict:
+def bench_latency_against(n: int, other: Path, other_first: bool = False, other_python: str = sys.executable,
+                          other_env: Optional[dict] = None) -> dict:
     """Latency of this checkout and of ``other`` (another checkout, e.g. ``git worktree add
     /tmp/base main``), both services up at once and the jobs alternated between them, so that
     the machine's load (which moves the figures by a factor of three on a shared machine) hits
@@ -195,7 +197,8 @@ def bench_latency_against(n: int, other: Path, other_first: bool = False, other_
     both orders). ``other_python``: the other checkout's interpreter (its own virtual
     environment, when the two differ in their dependencies)."""
     order = [("other", other), ("this", ROOT)] if other_first else [("this", ROOT), ("other", other)]
-    svcs = {k: Service(workers=2, root=r, python=other_python if k == "other" else sys.executable) for k, r in order}
+    svcs = {k: Service(workers=2, root=r, python=other_python if k == "other" else sys.executable,
+                       **((other_env or {}) if k == "other" else {})) for k, r in order}
     lat: dict[str, list[float]] = {k: [] for k in svcs}
     ph: dict[str, list[dict]] = {k: [] for k in svcs}
     try:
@@ -309,14 +312,20 @@ def main(argv=None) -> int:
                     help="latency only: this checkout against another one, jobs alternated between the two")
     ap.add_argument("--other-first", action="store_true",
                     help="with --against: start the other checkout's service first (run both orders)")
+    ap.add_argument("--other-engine", choices=["dask", "pool"],
+                    help="latency only: this checkout against itself with TRACKVIB_ENGINE set to this for the other "
+                         "service (e.g. dask: the LocalCluster against the default pool engine), jobs alternated")
     ap.add_argument("--other-python", metavar="PYTHON", default=sys.executable,
                     help="with --against: the other checkout's Python (e.g. its .venv/bin/python, when its "
                          "dependencies differ from this one's); default this interpreter")
     a = ap.parse_args(argv)
     n_lat, n_jobs, n_runs = (10, 40, 40) if a.quick else (50, 200, 200)
-    if a.against:
-        r = bench_latency_against(n_lat, a.against.resolve(), a.other_first, a.other_python)
-        for k, name in (("other", str(a.against)), ("this", str(ROOT))):
+    if a.against or a.other_engine:
+        other = a.against.resolve() if a.against else ROOT
+        env = {"TRACKVIB_ENGINE": a.other_engine} if a.other_engine else None
+        r = bench_latency_against(n_lat, other, a.other_first, a.other_python, env)
+        other_name = str(other) + (f" (TRACKVIB_ENGINE={a.other_engine})" if a.other_engine else "")
+        for k, name in (("other", other_name), ("this", str(ROOT))):
             print(f"latency (trivial job, embedded, {r['n']} alternated) {name}: median {r[k]['median_ms']:.0f} ms, "
                   f"p95 {r[k]['p95_ms']:.0f} ms; service CPU {r[k]['cpu_ms']:.0f} ms per job (all its processes, "
                   "idle ones included)", flush=True)
