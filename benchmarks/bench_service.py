@@ -29,8 +29,8 @@ service's own cost (HTTP, database, Dask, result files), not a solver's.
    Sixth round (uvloop for uvicorn, uvloop for uvicorn and Dask, httptools; main under its own
    venv with ``--other-python``) at load 3-5: median ratio to main 0.98-1.02 per variant (24 runs; A/A 0.98-1.07), main 35-64 ms
    median; none adopted. Seventh round (embedded mode on the pool engine, backend/jobs/pool.py,
-   instead of a LocalCluster; ``TRACKVIB_ENGINE=dask`` for the old one) at load 13-14: 0.86-0.99 of
-   main's median in three runs, p95 lower in each, queued -> started 9-10 ms -> 3 ms, the
+   instead of a LocalCluster; ``TRACKVIB_ENGINE=dask`` for the old one) at load 13-17: 0.86-1.00 of
+   main's median in four runs, p95 lower in each (``--other-engine dask``: 0.82-0.85), queued -> started 9-10 ms -> 3 ms, the
    service's CPU per job 56-57 -> 41-42 ms.
    ``--other-first`` starts the other checkout's service first (run both orders);
    ``--other-python`` runs the other checkout under its own interpreter (compare a dependency). The tables
