@@ -25,7 +25,7 @@ from .api.errors import RequestError, clean_errors
 from .api.routes import jobs, measurements, meta
 from .core.offload import Offload
 from .core.settings import Settings
-from .jobs.engine import make_engine
+from .jobs.pool import make_engine
 from .jobs.store import Store
 
 log = logging.getLogger("trackvib")

@@ -645,16 +645,6 @@ class Engine:
         threading.Thread(target=restart, daemon=True, name=f"cancel-restart-{worker}").start()
 
 
-def make_engine(settings: Settings, store: Store) -> Engine:
-    """The engine for ``settings``: embedded mode runs on the API's own worker processes
-    (:class:`backend.jobs.pool.PoolEngine`) unless ``TRACKVIB_ENGINE=dask`` asks for the
-    LocalCluster; an external scheduler (``DASK_SCHEDULER_ADDRESS``) always gets this one."""
-    if settings.embedded and settings.engine == "pool":
-        from .pool import PoolEngine
-        return PoolEngine(settings, store)
-    return Engine(settings, store)
-
-
 def _dead_here(owner: str) -> bool:
     """True if ``owner`` ('host:pid:tag') was a process of this host that no longer exists
     (the service was killed and restarted: no need to wait out its lease)."""

@@ -45,8 +45,10 @@ import time
 from multiprocessing.connection import wait as mp_wait
 from typing import Optional
 
+from ..core.settings import Settings
 from .engine import Engine
 from .models import utcnow
+from .store import Store
 
 log = logging.getLogger("trackvib.pool")
 
@@ -625,3 +627,14 @@ def _worker_main(conn, index: int, modules: list, env: dict, cancel) -> None:
                 local.send(("partdone", serial, False, f"{type(reply[3]).__name__}: {reply[3]}"))
         elif what == "stop":
             return
+
+
+def make_engine(settings: Settings, store: Store) -> Engine:
+    """The engine for ``settings``: embedded mode runs on the API's own worker processes
+    (:class:`PoolEngine`) unless ``TRACKVIB_ENGINE=dask`` asks for the LocalCluster; an
+    external scheduler (``DASK_SCHEDULER_ADDRESS``) always gets the Dask engine
+    (:class:`backend.jobs.engine.Engine`). It lives here, not in engine.py: this module imports
+    the engine, so the choice between the two lives with the one that knows both."""
+    if settings.embedded and settings.engine == "pool":
+        return PoolEngine(settings, store)
+    return Engine(settings, store)

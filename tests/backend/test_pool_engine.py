@@ -12,7 +12,8 @@ from fastapi.testclient import TestClient
 
 from backend.app import create_app
 from backend.core.settings import Settings
-from backend.jobs.engine import Engine, make_engine
+from backend.jobs.engine import Engine
+from backend.jobs.pool import make_engine
 from backend.jobs.store import Store
 from tests.backend.conftest import base_scenario
 
