@@ -16,7 +16,7 @@ import pytest
 
 from solvers.diagnosis.causes.base import Fit
 from solvers.diagnosis.causes.hanging_sleeper import (CAUSE, HANGING_EXCESS_SHARE, LOADED_M, MIN_LOAD_CONTRAST_DB,
-                                                      UNLOADED_M, contrast_evidence, load_contrast,
+                                                      SOFTEST_SEAT_FACTOR, UNLOADED_M, contrast_evidence, load_contrast,
                                                       third_octave_bands)
 from solvers.diagnosis.model import Extension
 
@@ -26,15 +26,15 @@ AXLES = np.array([0.0, 2.5, 15.0, 17.5, 21.0, 23.5, 36.0, 38.5])
 V, T_FIRST, T0, N = 20.0, 1.0, 0.0, int(4.5 * FS)
 
 
-def _transfer(w, supported):
+def _transfer(w, supported, ballast=1.0):
     kp = K_P + 1j * w * C_P
-    kb = K_B + 1j * w * C_B if supported else 0.0
+    kb = ballast * K_B + 1j * w * C_B if supported else 0.0
     return kp / (kp + kb - w ** 2 * M_S)
 
 
-def _filtered(x, supported):
+def _filtered(x, supported, ballast=1.0):
     w = 2 * np.pi * np.fft.rfftfreq(x.size, 1 / FS)
-    return np.fft.irfft(np.fft.rfft(x) * _transfer(w, supported), x.size)
+    return np.fft.irfft(np.fft.rfft(x) * _transfer(w, supported, ballast), x.size)
 
 
 def _passage(rail, sleeper, axles=AXLES):
@@ -95,15 +95,40 @@ def test_a_voided_seat_shows_the_hanging_over_supported_transfer():
 
 
 def test_a_uniformly_softer_seat_is_no_void():
-    """A seat whose transfer is larger everywhere (here: hanging at every wheel position, as a
-    very soft ballast would make it) has the unloaded excess but no load contrast: no claim."""
+    """A linear seat whose transfer is larger everywhere (a ballast at 0.3 of nominal under
+    the sensor sleeper, softer than any world-2 draw with its scatter) has the unloaded excess
+    but no load contrast, and its excess stays below a seat on the stiffness search's softest
+    ballast (SOFTEST_SEAT_FACTOR): no claim."""
     rail, _ = _rail_and_distance(5)
-    p, recs = _passage(rail, _filtered(rail, False))
+    p, recs = _passage(rail, _filtered(rail, True, ballast=0.3))
     lc = load_contrast([(recs, V, T_FIRST)], p)
     assert lc["unloaded_excess_db"] >= HANGING_EXCESS_SHARE * lc["hanging_excess_db"]
+    assert lc["unloaded_excess_db"] < lc["softest_seat_excess_db"]
     assert abs(lc["contrast_db"]) < 0.3
     ok, why = CAUSE.significant(_fit(), None, {"hanging_sleeper": contrast_evidence(lc)})
-    assert not ok and "load contrast" in why
+    assert not ok and "load contrast" in why and "a uniformly softer seat could explain it" in why
+
+
+def test_a_sleeper_hanging_at_every_wheel_position_is_a_void():
+    """A void whose gap does not close under the passing loads: the sleeper hangs from the rail
+    at every wheel position (no load contrast, world 2's z-hanging_sleeper-0/-1), its unloaded
+    transfer the full hanging excess, above what a linear seat on the softest ballast the
+    stiffness search considers gives (derived here from the seat's transfer, independently of
+    the implementation): claimed without the contrast."""
+    rail, _ = _rail_and_distance(6)
+    p, recs = _passage(rail, _filtered(rail, False))
+    lc = load_contrast([(recs, V, T_FIRST)], p)
+    assert abs(lc["contrast_db"]) < 0.3
+    soft = []
+    for lo, hi in third_octave_bands(40.0, 0.8 * math.sqrt(K_P / M_S) / (2 * math.pi)):
+        w = 2 * np.pi * np.linspace(lo, hi, 400)
+        soft.append(10 * math.log10(np.mean(abs(_transfer(w, True, SOFTEST_SEAT_FACTOR)) ** 2)
+                                    / np.mean(abs(_transfer(w, True)) ** 2)))
+    assert lc["softest_seat_excess_db"] == pytest.approx(float(np.mean(soft)), abs=0.05)
+    assert 4.5 < lc["softest_seat_excess_db"] < lc["hanging_excess_db"] - 1.5      # 5.2 and 7.4 dB
+    assert lc["unloaded_excess_db"] >= lc["softest_seat_excess_db"]
+    ok, why = CAUSE.significant(_fit(), None, {"hanging_sleeper": contrast_evidence(lc)})
+    assert ok and "the sleeper hangs" in why, why
 
 
 def test_one_channel_gives_no_load_contrast_and_no_claim():

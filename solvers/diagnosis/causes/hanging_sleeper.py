@@ -32,6 +32,7 @@ import numpy as np
 from scipy import signal
 
 from solvers.diagnosis.causes.base import Cause, Fit, Resolution, SearchBound
+from solvers.diagnosis.causes.foundation_stiffness import FoundationStiffness
 from solvers.diagnosis.search import minimize_scalar
 
 #: Largest ratio of two gaps fitted on independent data that counts as the same void [-]: half
@@ -67,6 +68,20 @@ HANGING_EXCESS_SHARE = 0.5
 #: +4.35, +2.18, +0.42 dB (t-hanging_sleeper-2 fails: at 26-32 m/s the band filters' response,
 #: ~20 ms, smears the 20 ms closed-gap window into the open one; +1.34/-0.49 dB per passage)
 MIN_LOAD_CONTRAST_DB = 0.5
+#: Lowest ballast factor a uniformly different seat may have before a void is the only reading
+#: of an unloaded excess without load contrast [-]: the foundation stiffness's own search bound
+#: (FoundationStiffness.bounds[0], 0.2). A void whose gap hardly closes
+#: under the passing loads hangs at every wheel position, so it has no load contrast
+#: (world 2's SEEN set z-: z-hanging_sleeper-0/-1, contrasts +0.13 and −2.08 dB, unloaded
+#: excesses +6.20 and +5.86 dB of a hanging sleeper's +7.44; the fitted gaps within −9 … +1 %,
+#: not claimed); a linear seat that soft in the unloaded bands would need a ballast below 0.2
+#: of nominal, a track the diagnosis' stiffness search does not consider. So where the unloaded
+#: excess reaches the excess of the model's seat on a ballast SOFTEST_SEAT_FACTOR × nominal
+#: (:func:`load_contrast`'s 'softest_seat_excess_db': +5.2 dB on world 2's seat), the load
+#: contrast is not required: the sleeper has (almost) no ballast support, hanging or not
+#: (measured on the tuning and seen sets, docs/diagnosis_world2.md "Right fits that are not
+#: claimed, helper i12v").
+SOFTEST_SEAT_FACTOR = FoundationStiffness.bounds[0]
 from solvers.diagnosis.context import Ctx, channel_pair, misfit, sosfiltfilt
 
 
@@ -129,7 +144,7 @@ def load_contrast(per_passage, p, loaded_m: float = LOADED_M, unloaded_m: float 
         raise ValueError(f"load contrast: sleeper mass ({p.m_s} kg) and pad stiffness ({p.k_p} N/m) must be positive")
     f_p = math.sqrt(p.k_p / p.m_s) / (2 * math.pi)
     per, bands_db, unl = [], [], []
-    hang_db = None
+    hang_db = soft_db = None
     for recs, v, tf in per_passage:
         opened = sleeper_rail(recs)
         if opened is None:
@@ -142,7 +157,7 @@ def load_contrast(per_passage, p, loaded_m: float = LOADED_M, unloaded_m: float 
         bands = [b for b in third_octave_bands(f_lo, 0.8 * f_p) if b[1] < 0.45 * fs]
         if not bands or L.sum() < 8 or U.sum() < 8:
             continue
-        vals, exc, hang = [], [], []
+        vals, exc, hang, softest = [], [], [], []
         for lo, hi in bands:
             sos = signal.butter(4, [lo, hi], "bandpass", fs=fs, output="sos")
             s, r = sosfiltfilt(sos, rs.meas), sosfiltfilt(sos, rr.meas)
@@ -157,16 +172,20 @@ def load_contrast(per_passage, p, loaded_m: float = LOADED_M, unloaded_m: float 
             m_sup = np.mean(np.abs(sup) ** 2) * chain
             exc.append(10 * math.log10(ratio_u / m_sup + 1e-300))
             hang.append(10 * math.log10(np.mean(np.abs(hng) ** 2) / np.mean(np.abs(sup) ** 2)))
+            soft, _ = seat_transfers(p, 2 * np.pi * fb, Extension(ballast_factor=SOFTEST_SEAT_FACTOR * ext.ballast_factor,
+                                                                  damping_factor=ext.damping_factor))
+            softest.append(10 * math.log10(np.mean(np.abs(soft) ** 2) / np.mean(np.abs(sup) ** 2)))
         if vals:
             per.append(float(np.mean(vals)))
             unl.append(float(np.mean(exc)))
             bands_db.append([float(x) for x in vals])
             hang_db = float(np.mean(hang))
+            soft_db = float(np.mean(softest))
     if not per:
         return None
     return {"contrast_db": float(np.mean(per)), "per_passage_db": per, "bands_db": bands_db,
             "unloaded_excess_db": float(np.mean(unl)), "unloaded_excess_per_passage_db": unl,
-            "hanging_excess_db": hang_db, "pad_resonance_hz": f_p}
+            "hanging_excess_db": hang_db, "softest_seat_excess_db": soft_db, "pad_resonance_hz": f_p}
 from solvers.diagnosis.model import Extension
 
 
@@ -239,7 +258,8 @@ def contrast_evidence(lc: dict | None) -> dict:
             "load_contrast_bands_db": lc.get("bands_db", []),
             "unloaded_excess_db": lc.get("unloaded_excess_db"),
             "unloaded_excess_per_passage_db": lc.get("unloaded_excess_per_passage_db", []),
-            "hanging_excess_db": lc.get("hanging_excess_db")}
+            "hanging_excess_db": lc.get("hanging_excess_db"),
+            "softest_seat_excess_db": lc.get("softest_seat_excess_db")}
 
 
 class HangingSleeper(Cause):
@@ -305,11 +325,18 @@ class HangingSleeper(Cause):
                            "which needs a sleeper and a rail channel")
         need = HANGING_EXCESS_SHARE * h
         ok_x, ok_c = x >= need, c >= MIN_LOAD_CONTRAST_DB
-        return ok_x and ok_c, (
-            f"sleeper/rail transfer with every axle away {x:+.2f} dB over the supported seat "
-            f"({'>=' if ok_x else '<'} {need:.2f} dB, {HANGING_EXCESS_SHARE:.0%} of a hanging sleeper's {h:+.2f} dB), "
-            f"load contrast {c:+.2f} dB ({'>=' if ok_c else '<'} {MIN_LOAD_CONTRAST_DB:.1f} dB; unloaded against loaded, "
-            f"below the hanging sleeper's pad resonance)")
+        soft = e.get("softest_seat_excess_db")
+        ok_s = soft is not None and x >= soft
+        why = (f"sleeper/rail transfer with every axle away {x:+.2f} dB over the supported seat "
+               f"({'>=' if ok_x else '<'} {need:.2f} dB, {HANGING_EXCESS_SHARE:.0%} of a hanging sleeper's {h:+.2f} dB), "
+               f"load contrast {c:+.2f} dB ({'>=' if ok_c else '<'} {MIN_LOAD_CONTRAST_DB:.1f} dB; unloaded against loaded, "
+               f"below the hanging sleeper's pad resonance)")
+        if soft is not None:
+            why += (f"; or without the contrast an unloaded excess at least a seat on {SOFTEST_SEAT_FACTOR:g} × the "
+                    f"ballast's {soft:+.2f} dB ({'>=' if ok_s else '<'}: "
+                    + ("no linear seat the stiffness search considers is that soft: the sleeper hangs, its gap "
+                       "hardly closing under the loads)" if ok_s else "a uniformly softer seat could explain it)"))
+        return ok_x and (ok_c or ok_s), why
 
     def evidence_claim(self, fit: Fit, cal: Ctx, val: Ctx, base: Extension, base_val: Extension,
                        min_gain_pct: float = 10.0) -> dict:
