@@ -8,7 +8,9 @@ the band levels over 0.05–4 mm.
 Claim: with every axle away the transfer stands half a hanging sleeper's excess over the
 supported seat (:data:`HANGING_EXCESS_SHARE`) and the load contrast reaches
 :data:`MIN_LOAD_CONTRAST_DB` (the specific evidence: a linear seat's transfer does not depend on
-where the wheels are), and the gain rules.
+where the wheels are) — or, without the contrast, the unloaded excess reaches that of a seat on
+the stiffness search's softest ballast (:data:`SOFTEST_SEAT_FACTOR`: a gap that hardly closes
+under the loads hangs at every wheel position) — and the gain rules.
 
 Physics of the load contrast. The sleeper under the sensor is driven only through its pad by
 the rail above it (both sensors at x = 0). Supported, its transfer is that of the seat,
