@@ -13,7 +13,7 @@ each passage, their means, and whether the claim test (``HangingSleeper.signific
 passes; then, for each number, the largest over the cases without a void (the spurious side
 the thresholds were set from) and the smallest over those with one.
 
-Only the tuning set: the held-out sets (h-, v-) are the honest figures and are refused.
+Only the tuning and seen sets (seeds.SEEN_PREFIXES): the newest held-out set is refused.
 """
 from __future__ import annotations
 
@@ -38,11 +38,11 @@ def case_contrast(case_dir: Path) -> dict | None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", default="t-", help="tuning case ids or prefixes, comma-separated")
+    ap.add_argument("--only", default="t-", help="tuning or seen case ids or prefixes, comma-separated")
     a = ap.parse_args(argv)
-    cases = seeds.select(a.only, "t")
-    if any(not p.strip().startswith("t-") for p in a.only.split(",") if p.strip()):
-        ap.error("only tuning cases (t-…): the held-out sets are not for tuning")
+    if any(not p.strip().startswith(seeds.SEEN_PREFIXES) for p in a.only.split(",") if p.strip()):
+        ap.error(f"only the tuning and seen sets ({', '.join(seeds.SEEN_PREFIXES)}): {list(seeds.SETS)[-1]}- is held out")
+    cases = seeds.select(a.only)
     print("| case | void | unloaded excess per passage [dB] | mean | load contrast per passage [dB] | mean | claim test |")
     print("|---|---|---|---|---|---|---|")
     rows = []
