@@ -241,3 +241,47 @@ def test_a_joint_below_the_impulse_detection_is_found_by_its_axle_locked_excess(
     assert ok and "axle-locked" in why, why
     ec = CAUSE.evidence_claim(_fit(Xj), cal, val, Extension(), Extension())
     assert ec["passed"], ec
+
+
+def _run(x_from, x_to, v, t_first, db, axles=ALL, step=0.05):
+    """Excess ``db`` at the times the axles pass every position x_from … x_to (a run)."""
+    return [(t, db) for x in np.arange(x_from, x_to + 1e-9, step) for t in _impacts(float(x), v, t_first, axles)]
+
+
+def test_the_zones_shoulder_beyond_the_fixed_zone_is_not_a_joint(two_passages):
+    """The axles' own passage over the sensor leaves an axle-locked excess on every passage that
+    is one run from the sensor outwards; at 20–30 m/s its shoulder reached +1.9 m
+    (z-foundation_stiffness-1) and −2.3 m (y-layer_damping-1), both passages, where the fixed
+    ±1.8 m zone let the timing basis confirm a false joint at its edge (both cases end to end or
+    at round 0). Here the run reaches +0.8 … +2.2 m on both passages (z-foundation_stiffness-1:
+    +0.6 … +1.9 m): not a joint (the old test passed at +1.85 … +2.2 m). A joint whose excess is
+    a run of its own beyond it (+3.6 m) is still confirmed."""
+    a = _passage(V, T_FIRST, _run(0.8, 2.2, V, T_FIRST, 6.0), seed=6)
+    b = _passage(27.0, 0.8, _run(0.8, 2.2, 27.0, 0.8, 6.0), seed=7)
+    cal, val = two_passages(a, b)
+    ec = CAUSE.evidence_claim(_fit(2.0), cal, val, Extension(), Extension())
+    assert not ec["passed"], ec
+    assert ec["zone_m"][1] >= 2.2 and "sensor zone" in ec["test"], ec
+    # the same zone with a joint at +3.6 m (every axle, 6 dB, both passages)
+    a = _passage(V, T_FIRST, _run(0.8, 2.2, V, T_FIRST, 6.0) + [(t, 6.0) for t in _impacts(3.6, V, T_FIRST)], seed=8)
+    b = _passage(27.0, 0.8, _run(0.8, 2.2, 27.0, 0.8, 6.0) + [(t, 6.0) for t in _impacts(3.65, 27.0, 0.8)], seed=9)
+    cal, val = two_passages(a, b)
+    ec = CAUSE.evidence_claim(_fit(3.6), cal, val, Extension(), Extension())
+    from solvers.diagnosis.causes.rail_joint import COMB_POS_TOL_M
+    assert ec["passed"] and abs(ec["best"]["first_m"] - 3.6) <= COMB_POS_TOL_M, ec
+
+
+def test_a_joint_must_be_confirmed_in_both_passage_orders(two_passages):
+    """The first passage's joint at +4.1 m reaches 6 of 8 axles on the second passage, but
+    the second passage's own axle-locked excess places its joints at −3, −4 and −5 m (every
+    axle) where the first passage has nothing: the excess is not a joint's, which every axle of
+    both passages strikes (x-unmodelled_resonance-0 and y-unmodelled_resonance-2 passed in one
+    order only; the old basis claimed on one order)."""
+    Xj = 4.1
+    a = _passage(V, T_FIRST, [(t, 12.0) for t in _impacts(Xj, V, T_FIRST)], seed=10)
+    other = [(t, 7.0) for x in (-3.0, -4.0, -5.0) for t in _impacts(x, 27.0, 0.8)]
+    b = _passage(27.0, 0.8, [(t, 5.0) for t in _impacts(Xj, 27.0, 0.8, axles=range(6))] + other, seed=11)
+    cal, val = two_passages(a, b)
+    ec = CAUSE.evidence_claim(_fit(Xj), cal, val, Extension(), Extension())
+    assert ec["best"]["axles"] == 6 and not ec["passed"] and "other order" in ec["test"], ec
+    assert not ec["reverse"]["passed"], ec

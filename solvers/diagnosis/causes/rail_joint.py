@@ -110,6 +110,49 @@ COMB_POS_TOL_M = 0.3
 #: t-rail_joint-0 and h-rail_joint-0/-1 at +1.25 … +1.57 m, on both passages): ±1.8 m, set on
 #: t- and h- cases, checked on v-/w-/x-/y-. A joint within it is left to the gain basis.
 SENSOR_ZONE_M = (-1.8, 1.8)
+#: Half-width of the core of the sensor zone [m]: the axles' own passage over the sensor made
+#: 6–8 of 8 axles meet at −1.05 … +1.6 m on the t- and h- cases (see SENSOR_ZONE_M). The
+#: passage's own zone (:func:`passage_zone`) is every run of positions with JOINT_AXLE_SHARE of
+#: the axles or more that reaches into this core.
+ZONE_CORE_M = 1.6
+#: Reach of the measured zone [m]: a run of the core is followed at most this far out.
+ZONE_REACH_M = 4.0
+
+
+def passage_zone(ctx: Ctx, ext: Extension, axles, v: float, t_first: float, sensor_x: float,
+                 need: int) -> tuple[float, float]:
+    """(lo, hi) [m, absolute]: the sensor zone of this passage as its own axle-locked excess
+    shows it — SENSOR_ZONE_M, widened to every contiguous run of positions (0.05 m steps, the
+    axle offsets scaled by 1 ± AXLE_SCALE_REL as elsewhere) where ``need`` axles or more reach
+    the threshold (:func:`axle_excess`) and which reaches into ±ZONE_CORE_M. The zone's misfit
+    is not centred on the sensor, and its shoulder grows with the model's error and the speed:
+    at 20–30 m/s it reached −2.3 m (y-layer_damping-1, both passages) and +1.9 m
+    (z-foundation_stiffness-1, both passages), one run from the sensor outwards, and the timing
+    basis confirmed a false joint at its edge just outside ±1.8 m (docs/diagnosis_world2.md,
+    "The rail joint's timing null", helper i12j). A joint's excess is a run of its own, apart
+    from the zone's (h-rail_joint-2: +1.8 … +2.2 m, the zone's run −0.7 … +0.1 m)."""
+    g = np.arange(-ZONE_REACH_M, ZONE_REACH_M + 1e-9, 0.05)
+    ax = np.asarray(axles, float)
+    n = np.zeros(g.size, int)
+    for sc in np.arange(-AXLE_SCALE_REL, AXLE_SCALE_REL + 1e-9, 0.002):
+        E, thr = axle_excess(ctx, ext, sensor_x + g, ax * (1 + sc), v, t_first, sensor_x)
+        n = np.maximum(n, (E >= thr).sum(axis=1))
+    lo, hi = SENSOR_ZONE_M
+    on = n >= need
+    i = 0
+    while i < g.size:
+        if not on[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < g.size and on[j + 1]:
+            j += 1
+        if g[i] <= ZONE_CORE_M + 1e-9 and g[j] >= -ZONE_CORE_M - 1e-9:
+            lo, hi = min(lo, float(g[i]) - 0.05), max(hi, float(g[j]) + 0.05)
+        i = j + 1
+    return sensor_x + lo, sensor_x + hi
+
+
 #: How far the waveform fit's position may lie behind / ahead of the evidence's position [m]
 #: (:meth:`RailJoint.fit`: the scan reaches 0.75 m back and 0.3 m on, least squares ±0.1 m).
 FIT_REACH_M = (0.85, 0.4)
@@ -316,6 +359,12 @@ def _ext(X: float, d: float, h: float, L: float | None) -> Extension:
     return Extension(joints=((X, d, h) if not L else (X, d, h, L),))
 
 
+def _modulo(d: float, fit: Fit | None) -> float:
+    """A distance between two positions [m], modulo the spacing of a fitted series."""
+    L = (fit.parameters.get("spacing_m") if fit is not None else None)
+    return d - round(d / L) * L if L else d
+
+
 def _nearest(X: float, L: float | None, sensor_x: float) -> float:
     """The joint of the series X + jL nearest the sensor (X itself for a single dip)."""
     return X if not L else X + round((sensor_x - X) / L) * L
@@ -504,24 +553,28 @@ class RailJoint(Cause):
                 out.append(x)
         return out, ev
 
-    def timing_test(self, positions, val: Ctx, base_val: Extension) -> dict:
+    def timing_test(self, positions, val: Ctx, base_val: Extension, first_zone=None) -> dict:
         """The second passage's axle-locked excess at the first passage's joint positions: at
-        each position outside SENSOR_ZONE_M (within ±COMB_POS_TOL_M, the axle offsets scaled
-        by 1 ± AXLE_SCALE_REL as in :meth:`evidence`), the number of axles whose excess
-        (:func:`axle_excess`) reaches COMB_DB; passed where one position has at least
-        JOINT_AXLE_SHARE of the axles (and two or more)."""
+        each position outside both passages' sensor zones (:func:`passage_zone`; the first
+        passage's ``first_zone`` (lo, hi) where given) (within ±COMB_POS_TOL_M, the axle
+        offsets scaled by 1 ± AXLE_SCALE_REL as in :meth:`evidence`), the number of axles
+        whose excess (:func:`axle_excess`) reaches COMB_DB; passed where one position has at
+        least JOINT_AXLE_SHARE of the axles (and two or more)."""
         r = val.recs[0]
         pa = r.fw.pa
         ax = np.asarray(r.fw.p.axles, float)
         n_ax = ax.size
         need = max(2, math.ceil(JOINT_AXLE_SHARE * n_ax - 1e-9))
-        lo, hi = pa.sensor_x + SENSOR_ZONE_M[0], pa.sensor_x + SENSOR_ZONE_M[1]
-        tested = [float(x) for x in positions if not lo <= x <= hi]
+        lo, hi = passage_zone(val, base_val, ax, val.speed, val.t_first, pa.sensor_x, need)
+        flo, fhi = first_zone if first_zone is not None else (lo, hi)
+        tested = [float(x) for x in positions if not (lo <= x <= hi or flo <= x <= fhi)]
         res = {"positions_m": [float(x) for x in positions], "tested_m": tested, "need": need, "n_axles": n_ax,
+               "zone_m": [lo - pa.sensor_x, hi - pa.sensor_x], "first_zone_m": [flo - pa.sensor_x, fhi - pa.sensor_x],
                "best": None, "passed": False}
         if not tested:
-            res["test"] = (f"timing: no joint of the first passage outside the sensor zone "
-                           f"{SENSOR_ZONE_M[0]:+.1f} … {SENSOR_ZONE_M[1]:+.1f} m (the axles' own passage over the sensor)")
+            res["test"] = (f"timing: no joint of the first passage outside the sensor zones "
+                           f"{flo - pa.sensor_x:+.2f} … {fhi - pa.sensor_x:+.2f} m and {lo - pa.sensor_x:+.2f} … {hi - pa.sensor_x:+.2f} m "
+                           f"(the axles' own passage over the sensor: at least {SENSOR_ZONE_M[0]:+.1f} … {SENSOR_ZONE_M[1]:+.1f} m)")
             return res
         dx = np.arange(-COMB_POS_TOL_M, COMB_POS_TOL_M + 1e-9, 0.025)
         best = None
@@ -542,6 +595,38 @@ class RailJoint(Cause):
                        f"within {COMB_POS_TOL_M:.2f} m), {need} needed")
         return res
 
+    def timing_both(self, cal: Ctx, val: Ctx, base: Extension, base_val: Extension, fit: Fit | None = None) -> dict:
+        """The timing test in both passage orders (:meth:`timing_test`): the calibration
+        passage's joints on the validation passage, and the validation passage's on the
+        calibration passage, each outside both passages' own zones (:func:`passage_zone`);
+        passed only where both pass. Every axle of both passages strikes the joint, so each
+        passage must place it and the other confirm it: on the seen sets every joint case that
+        passed in one order passed in the other (h-rail_joint-2, w-rail_joint-1/-2,
+        y-rail_joint-0), while x-unmodelled_resonance-0 and y-unmodelled_resonance-2 (no joint)
+        passed in one order only (docs/diagnosis_world2.md, "The rail joint's timing null").
+        The result is the first order's, with the other order's under ``reverse``."""
+        def zone(ctx, ext):
+            r = ctx.recs[0]
+            ax = r.fw.p.axles
+            need = max(2, math.ceil(JOINT_AXLE_SHARE * len(ax) - 1e-9))
+            return passage_zone(ctx, ext, ax, ctx.speed, ctx.t_first, r.fw.pa.sensor_x, need)
+        za, zb = zone(cal, base), zone(val, base_val)
+        pos_a, _ = self.first_passage_joints(cal, base, fit)
+        res = self.timing_test(pos_a, val, base_val, first_zone=za)
+        pos_b, _ = self.first_passage_joints(val, base_val, fit)
+        rev = self.timing_test(pos_b, cal, base, first_zone=zb)
+        res["reverse"] = {k: rev[k] for k in ("positions_m", "tested_m", "best", "passed", "test", "zone_m")}
+        if res["passed"] and not rev["passed"]:
+            res["passed"] = False
+            res["test"] += "; not claimed: the other order fails (" + rev["test"] + ")"
+        elif res["passed"] and rev["best"] is not None and abs(_modulo(rev["best"]["second_m"] - res["best"]["first_m"], fit)) > 2 * COMB_POS_TOL_M:
+            # both orders must find the same joint (each within COMB_POS_TOL_M of its own
+            # passage's position, the two passages' positions within that of each other)
+            res["passed"] = False
+            res["test"] += (f"; not claimed: the other order confirms another position "
+                            f"({rev['best']['second_m']:+.2f} m against {res['best']['first_m']:+.2f} m)")
+        return res
+
     def evidence_claim(self, fit: Fit, cal: Ctx, val: Ctx, base: Extension, base_val: Extension,
                        min_gain_pct: float = 0.0) -> dict | None:
         """The timing basis: every axle strikes every joint, so the impacts of the second
@@ -553,8 +638,7 @@ class RailJoint(Cause):
         fit's gain is not needed: the surrogate's dip response need not match the world's."""
         if cal.recs is val.recs:
             return None   # one passage split in two: the same impacts, not a second passage
-        positions, _ = self.first_passage_joints(cal, base, fit)
-        res = self.timing_test(positions, val, base_val)
+        res = self.timing_both(cal, val, base, base_val, fit)
         b = res.get("best")
         if res["passed"] and b is not None:
             # the finding reports the fit's position: it must be the joint the timing
