@@ -15,6 +15,7 @@ from scipy import ndimage, signal
 from scipy.signal import sosfiltfilt
 
 from solvers.diagnosis.context import (
+    IMPACT_HP_HZ,
     MAX_IMPLAUSIBLE_SHARE,
     Ctx,
     expected_power,
@@ -431,4 +432,20 @@ def sensor_side(ctxs, exts) -> tuple[list[dict], list[str]]:
     why = loose_mount(ud, landings)
     if why:
         reasons.append(why)
+    # one-channel bursts away from the axles (BURST_*): this reason was lost in 7ac6513 (the
+    # loose-mount rule replaced the block that held both), so no rattle made the verdict
+    # unexplained any more (z-rattle-0: 14 such bursts on its sleeper channel at round 0, reported
+    # hanging_sleeper; docs/diagnosis_world2.md, helper i12j)
+    if len(quiet) > MAX_SENSOR_BURSTS:
+        by = {}
+        for b in quiet:
+            by.setdefault(b["channel_location"], []).append(b)
+        for loc, bs in sorted(by.items(), key=lambda kv: -len(kv[1])):
+            ts = ", ".join(f"{b['data']} {b['t_s']:.2f} s" for b in bs[:5])
+            reasons.append(
+                f"the {loc} channel holds {len(bs)} short bursts (of {len(quiet)} over the data; limit {MAX_SENSOR_BURSTS}) "
+                f"with no axle within {BURST_QUIET_M:g} m of the sensor, each > {BURST_EXCESS_DB:g} dB above the model's "
+                f"expected power above {IMPACT_HP_HZ:g} Hz and > {BURST_CHANNEL_DB:g} dB above the other channel's usual "
+                f"share (at {ts}{' …' if len(bs) > 5 else ''}): the other sensor at the same sleeper did not see them, so "
+                "the track did not make them — a sensor-side event (a rattling cable or connector, a loose mount)")
     return figs, reasons

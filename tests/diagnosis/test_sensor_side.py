@@ -177,3 +177,27 @@ def test_the_loose_mount_rule_on_the_measured_figures():
     assert "in passage 0, with 4 rail-only bursts" in why and "loose mount" in why
     assert loose_mount([("passage 0", 1.63), ("passage 1", 0.79)], {"passage 0": 2, "passage 1": 0}) == ""
     assert loose_mount([], {}) == ""
+
+
+def test_one_channel_bursts_away_from_the_axles_make_a_sensor_side_reason(monkeypatch):
+    """The rattle's bursts (the synthetic rail-channel rattle above) give ``sensor_side`` a reason,
+    so the verdict is unexplained; the track alone gives none. 7ac6513 had lost this reason (the
+    bursts were counted but no reason was made): z-rattle-0 (14 sleeper-channel bursts far from
+    every axle at round 0) was reported hanging_sleeper."""
+    from types import SimpleNamespace
+
+    from solvers.diagnosis import verdict
+    rail0, sleeper, env = _track(2)
+    rail = rail0 + _bursts_at(QUIET, [700, 900, 1100, 800, 1000, 650, 1200], 2e-3, 4.0 * float(np.std(rail0)))
+    found = {"rattle": bursts_of(_powers(rail, sleeper, env), T, DIST, FS),
+             "track": bursts_of(_powers(rail0, sleeper, env), T, DIST, FS)}
+    for name, bursts in found.items():
+        monkeypatch.setattr(verdict, "one_channel_bursts", lambda ctx, ext, b=bursts: b)
+        monkeypatch.setattr(verdict, "up_down_ratio", lambda x, fs: 1.0)
+        rec = SimpleNamespace(fw=SimpleNamespace(pa=SimpleNamespace(location="rail")), meas_bp=rail, fs=FS)
+        ctx = SimpleNamespace(recs=[rec], label="passage 0")
+        _, reasons = verdict.sensor_side([ctx], [None])
+        if name == "rattle":
+            assert reasons and "short bursts" in reasons[0] and "rail channel" in reasons[0], reasons
+        else:
+            assert reasons == [], reasons
