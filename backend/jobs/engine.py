@@ -223,6 +223,10 @@ class Engine:
             self.client.run(wait_warm)
         except Exception:  # a worker that cannot import them: its jobs fail and say why, as before
             log.exception("workers could not import the analyses in advance")
+        self._run_threads()
+
+    def _run_threads(self) -> None:
+        """The lease and the engine loop, started once the workers are there (both engines)."""
         self._lease_step()
         self._refresh()
         self._lease_thread = threading.Thread(target=self._lease_loop, daemon=True, name="trackvib-lease")
@@ -231,7 +235,9 @@ class Engine:
         self._thread.start()
         self.ready.set()
 
-    def stop(self) -> None:
+    def _stop_threads(self) -> None:
+        """Stop the loop and the lease; jobs held are marked interrupted (re-queued at the next
+        start) and the lease released, before the workers go (both engines)."""
         self._stop.set()
         self._wake.set()
         if self._thread is not None:
@@ -246,6 +252,9 @@ class Engine:
                 self.store.lease_release(self.owner)
             except Exception:
                 log.exception("releasing the engine lease")
+
+    def stop(self) -> None:
+        self._stop_threads()
         try:
             if self.futures and self.client is not None:
                 self.client.cancel(list(self.futures.values()), force=True)

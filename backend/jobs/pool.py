@@ -158,29 +158,10 @@ class PoolEngine(Engine):
         end = time.monotonic() + 300
         for slot in list(self.slots):  # the analyses imported before the first job (warm.py)
             slot.warm.wait(max(0.0, end - time.monotonic()))
-        self._lease_step()
-        self._refresh()
-        self._lease_thread = threading.Thread(target=self._lease_loop, daemon=True, name="trackvib-lease")
-        self._lease_thread.start()
-        self._thread = threading.Thread(target=self._loop, daemon=True, name="trackvib-engine")
-        self._thread.start()
-        self.ready.set()
+        self._run_threads()
 
     def stop(self) -> None:
-        self._stop.set()
-        self._wake.set()
-        if self._thread is not None:
-            self._thread.join(timeout=10)
-        if self._lease_thread is not None:
-            self._lease_thread.join(timeout=10)
-        if self.active.is_set():
-            n = self.store.interrupt_all("interrupted: the service shut down during the run; re-queued at the next start")
-            if n:
-                log.info("marked %d job(s) interrupted", n)
-            try:
-                self.store.lease_release(self.owner)
-            except Exception:
-                log.exception("releasing the engine lease")
+        self._stop_threads()
         with self._lock:
             slots = list(self.slots)
         for slot in slots:
