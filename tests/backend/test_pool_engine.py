@@ -64,22 +64,30 @@ def test_a_sigstopped_pool_worker_loses_its_job_and_is_replaced(tmp_path):
         while c.get(f"/api/v1/jobs/{j['id']}").json()["state"] != "running":
             assert time.monotonic() < end
             time.sleep(0.05)
-        os.kill(slot.proc.pid, signal.SIGSTOP)
-        try:
-            end = time.monotonic() + 90
-            while True:
-                r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 5}).json()
-                if r["state"] in ("succeeded", "failed", "cancelled") or time.monotonic() > end:
-                    break
-        finally:
-            try:
-                os.kill(slot.proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+        r = _final_with_worker_stopped(c, slot.proc.pid, j["id"])
         assert r["state"] == "succeeded" and r["attempts"] == 2, r
         new = engine.slots[0]
         assert new is not slot and not slot.proc.is_alive()
         assert app.state.store.get(j["id"]).worker == new.address
+
+
+def _final_with_worker_stopped(c, pid: int, job_id: str | None = None, submit: dict | None = None) -> dict:
+    """SIGSTOP the worker ``pid``, then (``submit``: post that scenario first) wait up to 90 s
+    for the job to end; the stopped process is killed whatever happens (the test's own)."""
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        if submit is not None:
+            job_id = c.post("/api/v1/jobs", json={"scenario": submit}).json()["id"]
+        end = time.monotonic() + 90
+        while True:
+            r = c.get(f"/api/v1/jobs/{job_id}", params={"wait": 5}).json()
+            if r["state"] in ("succeeded", "failed", "cancelled") or time.monotonic() > end:
+                return r
+    finally:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
 
 
 class _FakeSlot:
@@ -125,19 +133,7 @@ def test_an_idle_sigstopped_pool_worker_is_replaced_and_the_job_sent_to_it_runs(
     with TestClient(app, base_url="http://127.0.0.1") as c:
         engine = app.state.engine
         (slot,) = engine.slots
-        os.kill(slot.proc.pid, signal.SIGSTOP)
-        try:
-            j = c.post("/api/v1/jobs", json={"scenario": base_scenario(steps=2, dt=0.05)}).json()
-            end = time.monotonic() + 90
-            while True:
-                r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 5}).json()
-                if r["state"] in ("succeeded", "failed", "cancelled") or time.monotonic() > end:
-                    break
-        finally:
-            try:
-                os.kill(slot.proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+        r = _final_with_worker_stopped(c, slot.proc.pid, submit=base_scenario(steps=2, dt=0.05))
         assert r["state"] == "succeeded" and r["attempts"] == 1, r
         assert engine.slots[0] is not slot and not slot.proc.is_alive()
-        assert app.state.store.get(j["id"]).worker == engine.slots[0].address
+        assert app.state.store.get(r["id"]).worker == engine.slots[0].address
