@@ -25,7 +25,9 @@ on the code to be reported: it was run once, on 17c51f7 (docs/diagnosis_world2.m
 set"), so the next honest figure needs a seventh set: ``a-`` (added 2026-12-18 at the start of
 the twelfth session, before any helper started and before any of its cases was generated: the
 ``w-`` survey pattern, pairs [1, 3, 5], new draws, the controls' and outside effects' bands
-shifted again), run only by the lead on the code to be reported. Everything else about a case
+shifted again), run only by the lead on the code to be reported: it was run once, on e167be7
+(docs/diagnosis_world2.md, "Seventh held-out set"), so the next honest figure needs an eighth
+set, defined before any helper starts. Everything else about a case
 (parameters, sample rate, units, sign conventions, wheel detector, car types, site) is drawn
 from a generator seeded by the case id, so a case is reproducible from its id alone.
 
