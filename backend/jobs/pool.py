@@ -439,14 +439,17 @@ class PoolEngine(Engine):
         for job in self.store.stale(s.heartbeat_timeout):
             with self._lock:
                 run = self.futures.pop(job.id, None)
-            self.store.requeue_or_fail(job.id, job.engine_key,
-                                       f"no heartbeat from worker {job.worker} for {s.heartbeat_timeout:g} s",
-                                       s.max_attempts)
-            self.notifier.notify(job.id)
+            # kill a frozen worker before anything is written, as the Dask engine retires it
+            # first (engine.py, _reconcile): stopped inside a transaction it holds SQLite's write
+            # lock, and the requeue would wait out the busy timeout behind it
             slot = run.slot if run is not None else None
             if slot is not None and not slot.dead and slot.stopped():  # frozen, not merely slow: replace it
                 log.warning("worker %s is stopped; killing it, another takes its place", slot.address)
                 slot.kill()  # its sentinel: _died starts the new process
+            self.store.requeue_or_fail(job.id, job.engine_key,
+                                       f"no heartbeat from worker {job.worker} for {s.heartbeat_timeout:g} s",
+                                       s.max_attempts)
+            self.notifier.notify(job.id)
 
     def _cancel(self) -> None:
         s = self.settings

@@ -180,3 +180,61 @@ def test_a_heartbeat_holds_the_write_lock_for_one_statement(tmp_path):
         event.remove(store.engine, "before_cursor_execute", listener)
     j = store.get(job.id)
     assert j.progress == 0.5 and j.message == "half" and (utcnow() - j.heartbeat_at).total_seconds() < 5
+
+
+class _StoppedSlot:
+    """A pool worker process stopped (SIGSTOP) inside its heartbeat transaction; killing it
+    ends that transaction (SQLite drops a dead process's lock)."""
+    dead = False
+    address = "local-0-1234"
+
+    def __init__(self, frozen_conn: sqlite3.Connection):
+        self.frozen_conn = frozen_conn
+        self.killed = False
+
+    def stopped(self) -> bool:
+        return not self.killed
+
+    def kill(self) -> None:
+        self.killed = True
+        self.frozen_conn.rollback()
+
+
+def test_a_pool_worker_frozen_holding_the_write_lock_is_killed_before_the_requeue_waits_on_it(tmp_path):
+    """The pool engine (embedded default) likewise: its stale job's stopped process is killed
+    before the requeue is written, or the requeue waits out the busy timeout behind the lock
+    and fails the turn (the kill came only after it, at the next 2 s refresh)."""
+    from backend.jobs.pool import PoolEngine, _Run
+    db = tmp_path / "trackvib.db"
+    store, job, key = _stale_job(db)
+    frozen = sqlite3.connect(db, timeout=0, isolation_level=None, check_same_thread=False)
+    frozen.execute("BEGIN IMMEDIATE")
+    frozen.execute("UPDATE jobs SET progress = 0.5 WHERE id = ?", (job.id,))
+    eng = PoolEngine(Settings(data_dir=tmp_path, heartbeat_timeout=4), store)
+    run = _Run(key)
+    run.slot = slot = _StoppedSlot(frozen)
+    eng.futures[job.id] = run
+    errors: list[BaseException] = []
+
+    def reconcile():
+        try:
+            eng._reconcile()
+        except BaseException as exc:  # reported below
+            errors.append(exc)
+
+    th = threading.Thread(target=reconcile, daemon=True)
+    th.start()
+    th.join(20)  # under SQLite's 30 s busy timeout, which the old order waited out (and then failed)
+    try:
+        assert not th.is_alive(), "the reconciler waited on the frozen worker's lock without killing it"
+        assert not errors, errors
+        assert slot.killed
+        j = store.get(job.id)
+        assert j.state == "queued" and "no heartbeat from worker" in j.message, (j.state, j.message)
+    finally:
+        try:
+            frozen.rollback()
+        except sqlite3.Error:
+            pass
+        th.join(40)
+        frozen.close()
