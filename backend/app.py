@@ -222,7 +222,7 @@ def create_app(settings: Optional[Settings] = None, *, start_engine: bool = True
             engine.notifier.close()
 
     app = FastAPI(title="TrackVib", version=solvers.__version__, lifespan=lifespan, docs_url=None, redoc_url=None,
-                  description="Railway track-vibration assessment: scenarios in, jobs on Dask, results as files.")
+                  description="Railway track-vibration assessment: scenarios in, jobs on worker processes (embedded) or a Dask cluster, results as files.")
     app.state.settings = settings
     app.state.engine = None
     app.include_router(meta.router)
