@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import threading
 from pathlib import Path as FsPath
 
 import numpy as np
@@ -10,6 +11,14 @@ from fastapi import HTTPException
 
 from solvers.results import Result, SeriesMeta
 from solvers.signals.display import decimate_minmax  # noqa: F401 (re-exported)
+
+
+#: npy headers are parsed with ``ast.literal_eval``; CPython 3.11's AST constructor keeps its
+#: recursion depth in shared state, and two request threads parsing at once can fail with
+#: "SystemError: AST constructor recursion depth mismatch" (python/cpython#106905; seen in a
+#: fresh-clone CI run: a series request of the job page got a 500 and its plot never came).
+#: Array reads of the request threads go through this lock.
+NPY_READ_LOCK = threading.Lock()
 
 
 class ResultFiles:
@@ -33,11 +42,12 @@ class ResultFiles:
         return Result.model_validate(self.manifest)
 
     def array(self, name: str) -> np.ndarray:
-        return self.npz[name]
+        with NPY_READ_LOCK:
+            return self.npz[name]
 
     def shape(self, name: str) -> tuple:
         """Shape from the .npy header only (no decompression of the data)."""
-        with self.npz.zip.open(name + ".npy") as fh:
+        with NPY_READ_LOCK, self.npz.zip.open(name + ".npy") as fh:
             major, _ = np.lib.format.read_magic(fh)
             read = np.lib.format.read_array_header_1_0 if major == 1 else np.lib.format.read_array_header_2_0
             shape, _, _ = read(fh)
