@@ -77,6 +77,23 @@ def _engine(tmp_path, store, client) -> Engine:
     return eng
 
 
+def _reconcile_in_thread(eng):
+    """Run ``eng._reconcile()`` in a thread and wait 20 s for it: under SQLite's 30 s busy
+    timeout, which the old order waited out (and then failed). (thread, errors raised in it)."""
+    errors: list[BaseException] = []
+
+    def reconcile():
+        try:
+            eng._reconcile()
+        except BaseException as exc:  # reported by the caller
+            errors.append(exc)
+
+    th = threading.Thread(target=reconcile, daemon=True)
+    th.start()
+    th.join(20)
+    return th, errors
+
+
 def test_a_worker_frozen_holding_the_write_lock_is_retired_before_the_requeue_waits_on_it(tmp_path):
     db = tmp_path / "trackvib.db"
     store, job, key = _stale_job(db)
@@ -92,17 +109,7 @@ def test_a_worker_frozen_holding_the_write_lock_is_retired_before_the_requeue_wa
     eng._dask_seen = {FROZEN: (100.0, now - 10.0), HEALTHY: (200.0, now)}  # FROZEN silent 10 s
     assert eng.frozen(FROZEN) and not eng.frozen(HEALTHY)
 
-    errors: list[BaseException] = []
-
-    def reconcile():
-        try:
-            eng._reconcile()
-        except BaseException as exc:  # reported below
-            errors.append(exc)
-
-    th = threading.Thread(target=reconcile, daemon=True)
-    th.start()
-    th.join(20)  # under SQLite's 30 s busy timeout, which the old order waited out (and then failed)
+    th, errors = _reconcile_in_thread(eng)
     try:
         assert not th.is_alive(), "the reconciler waited on the frozen worker's lock without retiring it"
         assert not errors, errors
@@ -214,17 +221,7 @@ def test_a_pool_worker_frozen_holding_the_write_lock_is_killed_before_the_requeu
     run = _Run(key)
     run.slot = slot = _StoppedSlot(frozen)
     eng.futures[job.id] = run
-    errors: list[BaseException] = []
-
-    def reconcile():
-        try:
-            eng._reconcile()
-        except BaseException as exc:  # reported below
-            errors.append(exc)
-
-    th = threading.Thread(target=reconcile, daemon=True)
-    th.start()
-    th.join(20)  # under SQLite's 30 s busy timeout, which the old order waited out (and then failed)
+    th, errors = _reconcile_in_thread(eng)
     try:
         assert not th.is_alive(), "the reconciler waited on the frozen worker's lock without killing it"
         assert not errors, errors
