@@ -1,4 +1,4 @@
-"""The cases of world 2: a TUNING set (``t-``) and seven HELD-OUT sets (``h-``, ``v-``, ``w-``, ``x-``, ``y-``, ``z-``, ``a-``).
+"""The cases of world 2: a TUNING set (``t-``) and eight HELD-OUT sets (``h-``, ``v-``, ``w-``, ``x-``, ``y-``, ``z-``, ``a-``, ``b-``).
 
 Every case is one hidden cause (a catalogue cause of ``solvers.diagnosis.inputs.CAUSES``),
 ``none`` (a control), an outside-catalogue effect (truth: ``unexplained``) or two catalogue
@@ -27,7 +27,10 @@ the twelfth session, before any helper started and before any of its cases was g
 ``w-`` survey pattern, pairs [1, 3, 5], new draws, the controls' and outside effects' bands
 shifted again), run only by the lead on the code to be reported: it was run once, on e167be7
 (docs/diagnosis_world2.md, "Seventh held-out set"), so the next honest figure needs an eighth
-set, defined before any helper starts. Everything else about a case
+set: ``b-`` (added 2026-12-18 at the start of the thirteenth session, before any helper started
+and before any of its cases was generated: the ``v-`` survey pattern, pairs [0, 2, 3], new
+draws, the controls' and outside effects' bands shifted again), run only by the lead on the code
+to be reported. Everything else about a case
 (parameters, sample rate, units, sign conventions, wheel detector, car types, site) is drawn
 from a generator seeded by the case id, so a case is reproducible from its id alone.
 
@@ -48,7 +51,7 @@ OUTSIDE = ("drift", "rattle", "loose_sensor")
 #: the sets by id prefix, with the name the benchmark's tables and the CLIs use
 SETS = {"t": "tuning", "h": "held-out", "v": "second held-out", "w": "third held-out",
         "x": "fourth held-out", "y": "fifth held-out", "z": "sixth held-out",
-        "a": "seventh held-out"}
+        "a": "seventh held-out", "b": "eighth held-out"}
 #: the prefixes of the tuning and seen sets: every set but the newest, which only the lead runs,
 #: on the code to be reported (benchmarks that tune refuse anything else)
 SEEN_PREFIXES = tuple(f"{p}-" for p in list(SETS)[:-1])
@@ -115,6 +118,8 @@ def _cases() -> list[Case]:
     _fresh(out, "z", 0, [("low", False), ("mid", False), ("high", True)], 1, 1, [0, 2, 4], 0, 1)
     # the w- survey pattern, pairs [1, 3, 5], the controls' and outside effects' bands shifted again
     _fresh(out, "a", 1, [("mid", True), ("high", False), ("low", True)], 0, 1, [1, 3, 5], 2, 0)
+    # the v- survey pattern, pairs [0, 2, 3], the controls' and outside effects' bands shifted again
+    _fresh(out, "b", 0, [("high", False), ("low", True), ("mid", False)], 2, 0, [0, 2, 3], 1, 0)
     return out
 
 
