@@ -15,7 +15,7 @@ import uuid
 from datetime import datetime, timedelta
 from typing import Iterable, Optional
 
-from sqlalchemy import String, case, cast, create_engine, delete, event, func, select, text, update
+from sqlalchemy import String, bindparam, case, cast, create_engine, delete, event, func, select, text, update
 from sqlalchemy.engine import Engine
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, joinedload, sessionmaker
@@ -27,6 +27,17 @@ from .models import TERMINAL, Base, EngineLease, Job, JobScenario, Measurement, 
 _WITH_SCENARIO = joinedload(Job.scenario_row)
 #: Key of the PostgreSQL advisory lock that serialises queue admission.
 _ADMISSION_LOCK = 0x7472_6B76  # "trkv"
+
+
+#: The admission's counts under its lock, in one statement built once (building it per call
+#: was a third of the admission's CPU): queued jobs in all, the user's (``uid``), and those
+#: still waiting for a dispatch (no engine key, no cancel).
+_ADMISSION_COUNTS = (
+    select(func.count(),
+           func.coalesce(func.sum(case((Job.user_id == bindparam("uid"), 1), else_=0)), 0),
+           func.coalesce(func.sum(case(((Job.engine_key.is_(None)) & (Job.cancel_requested.is_(False)), 1),
+                                       else_=0)), 0))
+    .select_from(Job).where(Job.state == "queued"))
 
 
 class QueueFull(Exception):
@@ -188,32 +199,32 @@ class Store:
             ``scope`` 'queue' (``queue_limit`` jobs queued in all) or 'user' (``user_limit``
             of this user's jobs queued).
         """
-        with self.Session() as s:
-            if self.engine.dialect.name == "sqlite":
-                s.execute(text("BEGIN IMMEDIATE"))
-            elif self.engine.dialect.name == "postgresql":
-                s.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": _ADMISSION_LOCK})
-            # both counts in one statement (the write lock is held meanwhile)
+        # Core statements on one connection, not the ORM's unit of work: the admission is on
+        # every job's path, and the session's flush (dependency sort, two INSERTs through the
+        # mapper) and the counting statement rebuilt each call were most of its CPU
+        name_ = self.engine.dialect.name
+        with self.engine.connect() as c:
+            if name_ == "sqlite":
+                c.execute(text("BEGIN IMMEDIATE"))
+            elif name_ == "postgresql":
+                c.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": _ADMISSION_LOCK})
             # the counts in one statement (the write lock is held meanwhile): all queued jobs,
             # this user's, and those still waiting for a dispatch (no engine key)
-            waiting = case(((Job.engine_key.is_(None)) & (Job.cancel_requested.is_(False)), 1), else_=0)
-            n_all, n_user, n_ready = s.execute(
-                select(func.count(), func.coalesce(func.sum(case((Job.user_id == user_id, 1), else_=0)), 0),
-                       func.coalesce(func.sum(waiting), 0))
-                .select_from(Job).where(Job.state == "queued")).one()
-            n_all, n_user = int(n_all), int(n_user)
+            n_all, n_user, n_ready = c.execute(_ADMISSION_COUNTS, {"uid": user_id}).one()
+            n_all, n_user = int(n_all), int(n_user or 0)
             if n_all >= queue_limit:
-                s.rollback()
+                c.rollback()
                 raise QueueFull("queue", queue_limit)
             if n_user >= user_limit:
-                s.rollback()
+                c.rollback()
                 raise QueueFull("user", user_limit)
-            j = _new_job(user_id, kind, scenario_json, scenario_hash, name)
-            if dispatch and int(n_ready) == 0:  # the oldest dispatchable job: dispatched as it is queued
-                j.dispatches, j.engine_key, j.message = 1, f"job-{j.id}-1", "dispatched to the engine"
-            s.add(j)
-            s.commit()
-        return j
+            row = _new_job_row(user_id, kind, scenario_hash, name)  # created_at under the lock, as the flush set it
+            if dispatch and int(n_ready or 0) == 0:  # the oldest dispatchable job: dispatched as it is queued
+                row.update(dispatches=1, engine_key=f"job-{row['id']}-1", message="dispatched to the engine")
+            c.execute(Job.__table__.insert(), _columns(row))
+            c.execute(JobScenario.__table__.insert(), {"job_id": row["id"], "text": scenario_json})
+            c.commit()
+        return Job(**row, scenario_row=JobScenario(job_id=row["id"], text=scenario_json))
 
     def list(self, user_id: Optional[int] = None, state: Optional[str] = None,
              kind: Optional[str] = None, limit: int = 100, offset: int = 0) -> list[Job]:
@@ -493,6 +504,21 @@ class Store:
             m = s.get(Measurement, mid)
             if m is not None:
                 s.delete(m)
+
+
+def _columns(row: dict) -> dict:
+    """A row keyed by :class:`Job` attribute names, keyed by column names (for Core)."""
+    return {Job.__mapper__.get_property(k).columns[0].name: v for k, v in row.items()}
+
+
+def _new_job_row(user_id: int, kind: str, scenario_hash: str, name: str) -> dict:
+    """Every column of a new queued job's row (:meth:`Store.admit` inserts it with Core and
+    returns a :class:`Job` of the same values): the models' defaults, written out."""
+    return dict(id=new_id(), user_id=user_id, name=name, kind=kind, state="queued", progress=0.0, message="queued",
+                legacy_scenario_json="", scenario_hash=scenario_hash, created_at=utcnow(), started_at=None,
+                finished_at=None, heartbeat_at=None, attempts=0, dispatches=0, engine_key=None, worker=None,
+                worker_pid=None, cancel_requested=False, cancel_requested_at=None, error="", metrics={},
+                result_dir=None)
 
 
 def _new_job(user_id: int, kind: str, scenario_json: str, scenario_hash: str, name: str) -> Job:

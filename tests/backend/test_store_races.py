@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import threading
 
+import pytest
 import sqlalchemy.orm
+from sqlalchemy import select
 
 from backend.jobs.store import Store
 
@@ -96,3 +98,29 @@ def test_an_admission_with_room_dispatches_only_the_oldest_waiting_job(tmp_path)
         assert type(exc).__name__ == "QueueFull" and exc.scope == "user"
     else:
         raise AssertionError("the user's share (4 queued: a, b, c, e) was not enforced")
+
+
+@pytest.mark.parametrize("db", ["sqlite", "postgresql"])
+def test_an_admitted_job_is_returned_as_it_is_stored(db, tmp_path, request):
+    """``Store.admit`` inserts with Core statements and returns a :class:`Job` built from the
+    same values (issue 16: the ORM flush was most of the admission's CPU). Every column of the
+    returned job equals the row read back, dispatched or not, and the scenario is stored byte
+    for byte: a column added to the model without a value in the admission's row fails here."""
+    from backend.jobs.models import Job
+    url = f"sqlite:///{tmp_path / 'admit.db'}" if db == "sqlite" else request.getfixturevalue("fresh_pg")
+    store = Store(url)
+    user = store.ensure_user(f"admit-{db}")
+    text = '{"name":"ü \\u00e9","x":[1.5,2.5e-05]}'
+    for dispatch in (True, False):
+        j = store.admit(user.id, "receptance", text, f"h{dispatch}", "label", queue_limit=10, user_limit=10,
+                        dispatch=dispatch)
+        row = store.get(j.id)
+        for attr in Job.__mapper__.column_attrs:
+            if attr.key == "legacy_scenario_json":
+                continue  # deferred, never read from a job (kept empty)
+            assert getattr(j, attr.key) == getattr(row, attr.key), (dispatch, attr.key)
+        assert row.scenario_json == j.scenario_json == text
+        assert (j.engine_key is not None) == dispatch
+    with store.engine.connect() as c:
+        legacy = c.execute(select(Job.__table__.c.scenario_json)).scalars().all()
+    assert legacy == ["", ""]  # the old column stays empty (Store.migrate's contract)
