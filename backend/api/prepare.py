@@ -24,6 +24,7 @@ from typing import Any, Optional
 
 from pydantic import ValidationError
 
+from ..core import jsontext
 from .errors import RequestError, clean_errors, error
 
 #: Lists of a scenario with their own limit: (path, limit key, setting name). A ``*``
@@ -46,7 +47,7 @@ _DATA_KEYS = {"data", "position", "elevation", "values", "x", "z"}
 def parse_json(body: bytes, where: str = "body") -> Any:
     """Parse a JSON body; refuse bad syntax and non-finite numbers, naming where."""
     try:
-        obj = json.loads(body)
+        obj = jsontext.loads(body)  # json.loads' result, or its error (backend/core/jsontext.py)
     except UnicodeDecodeError:
         raise RequestError(422, [error([where], "the body is not UTF-8 text", "json_invalid")]) from None
     except json.JSONDecodeError as exc:

@@ -2,7 +2,6 @@
 (:mod:`backend.api.signal`). The min/max decimation is :func:`solvers.signals.display.decimate_minmax`."""
 from __future__ import annotations
 
-import json
 import threading
 from pathlib import Path as FsPath
 
@@ -11,6 +10,8 @@ from fastapi import HTTPException
 
 from solvers.results import Result, SeriesMeta
 from solvers.signals.display import decimate_minmax  # noqa: F401 (re-exported)
+
+from ..core import jsontext
 
 
 #: npy headers are parsed with ``ast.literal_eval``; CPython 3.11's AST constructor keeps its
@@ -29,7 +30,7 @@ class ResultFiles:
         self.dir = d
         try:
             with open(d / "manifest.json") as fh:
-                self.manifest = json.load(fh)
+                self.manifest = jsontext.loads(fh.read())  # json.load's result (backend/core/jsontext.py)
             self.npz = np.load(d / "arrays.npz", allow_pickle=False)
         except FileNotFoundError:
             raise HTTPException(410, f"job {d.name}: result files are missing") from None
