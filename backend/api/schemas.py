@@ -23,8 +23,24 @@ def clean(x: Any) -> Any:
     if isinstance(x, dict):
         return {k: clean(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
+        if x and _finite_numbers(x):  # a record of finite numbers (a rail profile): a copy, one pass in C
+            return list(x)
         return [clean(v) for v in x]
     return x
+
+
+def _finite_numbers(x) -> bool:
+    """True when ``sum(x)`` is a finite number, so that :func:`clean` would copy ``x`` unchanged:
+    the sum refuses what ``clean`` walks into (a dict, list or tuple item: ``TypeError``) and
+    what it turns to null (a NaN or an infinite item makes the sum non-finite), and every
+    item it takes (int, finite float, bool, numpy scalar) ``clean`` returns as it is. An
+    overflowing sum, or ints past the float range, go to the walk. One pass in C: the result
+    route's scenario holds 5 000 such numbers, and the walk item by item was 0.24 ms of every
+    result request."""
+    try:
+        return math.isfinite(sum(x, 0.0))
+    except (TypeError, OverflowError, ValueError):  # not numbers (or not all): the walk decides
+        return False
 
 
 def metric_list(metrics: Any, kind: str) -> list[Metric]:
