@@ -424,6 +424,13 @@ class PoolEngine(Engine):
                     self.store.requeue_or_fail(job_id, run.key, f"engine error {name}: {text}", s.max_attempts)
             elif out[0] == "died":
                 self.store.requeue_or_fail(job_id, run.key, "the worker running the job died", s.max_attempts)
+            elif out[0] == "done" and out[3] == "succeeded":
+                # execute_job says "succeeded" only after its conditional outcome update matched
+                # (Store.finish returned True): the row is final, and the requeue check's read
+                # would find it so. Skipped: it ran in this process just as the job's long poll
+                # re-read the row and answered (issue 16). A cancelled or failed run's state is
+                # reported whether or not its update matched, so those are still checked.
+                pass
             else:  # the task wrote its outcome; anything else means it skipped
                 self.store.requeue_or_fail(job_id, run.key, "the task ended without an outcome", s.max_attempts)
             self.notifier.notify(job_id)

@@ -137,3 +137,33 @@ def test_an_idle_sigstopped_pool_worker_is_replaced_and_the_job_sent_to_it_runs(
         assert r["state"] == "succeeded" and r["attempts"] == 1, r
         assert engine.slots[0] is not slot and not slot.proc.is_alive()
         assert app.state.store.get(r["id"]).worker == engine.slots[0].address
+
+
+def test_a_succeeded_run_costs_no_requeue_check_and_a_skipped_one_is_requeued(tmp_path):
+    """The task reports "succeeded" only after its outcome update matched, so the engine does not
+    read the row again for it (the read ran in the API process just as the job's long poll
+    answered, issue 16); a run that ended without an outcome ("skipped") is still re-queued."""
+    from backend.jobs.pool import PoolEngine, _Run
+    store = Store(f"sqlite:///{tmp_path / 'db.sqlite'}")
+    user = store.ensure_user("u")
+    eng = PoolEngine(Settings(data_dir=tmp_path), store)
+    calls = []
+    real = store.requeue_or_fail
+    store.requeue_or_fail = lambda *a, **k: calls.append(a) or real(*a, **k)
+    jobs = {}
+    for what in ("succeeded", "skipped"):
+        j = store.admit(user.id, "receptance", "{}", what, queue_limit=10, user_limit=10, dispatch=True)
+        assert store.claim(j.id, j.engine_key, "local-0-1", 1, 3) is not None
+        if what == "succeeded":
+            assert store.finish(j.id, j.engine_key, "succeeded", "done")
+        run = _Run(j.engine_key)
+        run.outcome = ("done", 1, j.id, what)
+        eng.futures[j.id] = run
+        eng._ended.append(j.id)
+        jobs[what] = j.id
+    eng._collect()
+    assert [c[0] for c in calls] == [jobs["skipped"]]
+    assert store.get(jobs["succeeded"]).state == "succeeded"
+    skipped = store.get(jobs["skipped"])
+    assert skipped.state == "queued" and "without an outcome" in skipped.message
+    assert not eng.futures
