@@ -112,14 +112,16 @@ class Notifier:
             self._transport.close()
             self._transport, self.address = None, None
 
-    def notify(self, job_id: str) -> None:
+    def notify(self, job_id: str, row: Optional[dict] = None) -> None:
+        """Wake ``job_id``'s waiters; ``row``: the job's final row as its outcome committed it
+        (the pool engine's end message), which they may answer with instead of reading it."""
         if self.loop is not None and job_id in self._waiters:
-            self.loop.call_soon_threadsafe(self._fire, job_id)
+            self.loop.call_soon_threadsafe(self._fire, job_id, row)
 
-    def _fire(self, job_id: str) -> None:
+    def _fire(self, job_id: str, row: Optional[dict] = None) -> None:
         for f in self._waiters.pop(job_id, ()):
             if not f.done():
-                f.set_result(None)
+                f.set_result(row)
 
     def register(self, job_id: str):
         """A future that ``notify(job_id)`` completes (call on the loop). Register *before*
@@ -137,15 +139,16 @@ class Notifier:
             if not w:
                 self._waiters.pop(job_id, None)
 
-    async def wait(self, job_id: str, timeout: float, f=None) -> None:
+    async def wait(self, job_id: str, timeout: float, f=None) -> Optional[dict]:
         """Until ``job_id`` is notified (on ``f`` from :meth:`register`, else a new one) or
-        ``timeout`` [s] passed."""
+        ``timeout`` [s] passed; the row the notification carried, else None (a datagram, a
+        notification without one, the time-out)."""
         import asyncio
         f = self.register(job_id) if f is None else f
         try:
-            await asyncio.wait_for(f, timeout)
+            return await asyncio.wait_for(f, timeout)
         except asyncio.TimeoutError:
-            pass
+            return None
         finally:
             self.discard(job_id, f)
 
