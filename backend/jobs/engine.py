@@ -112,16 +112,14 @@ class Notifier:
             self._transport.close()
             self._transport, self.address = None, None
 
-    def notify(self, job_id: str, row: Optional[dict] = None) -> None:
-        """Wake ``job_id``'s waiters; ``row``: the job's final row as its outcome committed it
-        (the pool engine's end message), which they may answer with instead of reading it."""
+    def notify(self, job_id: str) -> None:
         if self.loop is not None and job_id in self._waiters:
-            self.loop.call_soon_threadsafe(self._fire, job_id, row)
+            self.loop.call_soon_threadsafe(self._fire, job_id)
 
-    def _fire(self, job_id: str, row: Optional[dict] = None) -> None:
+    def _fire(self, job_id: str) -> None:
         for f in self._waiters.pop(job_id, ()):
             if not f.done():
-                f.set_result(row)
+                f.set_result(None)
 
     def register(self, job_id: str):
         """A future that ``notify(job_id)`` completes (call on the loop). Register *before*
@@ -139,16 +137,15 @@ class Notifier:
             if not w:
                 self._waiters.pop(job_id, None)
 
-    async def wait(self, job_id: str, timeout: float, f=None) -> Optional[dict]:
+    async def wait(self, job_id: str, timeout: float, f=None) -> None:
         """Until ``job_id`` is notified (on ``f`` from :meth:`register`, else a new one) or
-        ``timeout`` [s] passed; the row the notification carried, else None (a datagram, a
-        notification without one, the time-out)."""
+        ``timeout`` [s] passed."""
         import asyncio
         f = self.register(job_id) if f is None else f
         try:
-            return await asyncio.wait_for(f, timeout)
+            await asyncio.wait_for(f, timeout)
         except asyncio.TimeoutError:
-            return None
+            pass
         finally:
             self.discard(job_id, f)
 

@@ -339,10 +339,7 @@ class PoolEngine(Engine):
         if what in ("done", "error"):
             job_id = msg[2] if len(msg) > 2 else None
             if isinstance(job_id, str):
-                # the committed row of the run's outcome, when it carried one: the long poll
-                # answers with it (the worker sends no datagram, task.notify_end)
-                row = msg[4] if what == "done" and len(msg) > 4 and isinstance(msg[4], dict) else None
-                self.notifier.notify(job_id, row if row is not None and row.get("id") == job_id else None)
+                self.notifier.notify(job_id)
             self._wake.set()
 
     def _stop_parts(self, coordinator: int) -> None:
@@ -507,7 +504,6 @@ class _Local:
         self.conn, self.cancel = conn, cancel
         self.address = f"local-{index}-{os.getpid()}"
         self.serial = 0
-        self.final: Optional[dict] = None  # the row the run's outcome committed (task._finish)
         self.send_lock = threading.Lock()
 
     def send(self, msg) -> None:
@@ -600,10 +596,10 @@ def _worker_main(conn, index: int, modules: list, env: dict, cancel) -> None:
         what = msg[0]
         if what == "run":
             _, serial, job_id, key, cfg, max_attempts = msg
-            local.serial, local.final = serial, None
+            local.serial = serial
             try:
                 state = task.execute_job(job_id, key, cfg, max_attempts)
-                reply = ("done", serial, job_id, state, local.final if state != "skipped" else None)
+                reply = ("done", serial, job_id, state)
             except BaseException as exc:  # noqa: BLE001 -- reported to the engine, as Dask's erred future
                 reply = ("error", serial, job_id, type(exc).__name__, str(exc)[:2000])
             local.send(reply)

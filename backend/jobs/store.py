@@ -469,16 +469,6 @@ class Store:
 
     def finish(self, job_id: str, key: str, state: str, message: str = "", error: str = "",
                metrics: Optional[dict] = None, result_dir: Optional[str] = None) -> bool:
-        """Record the outcome if the job is still running under ``key``; True if it was."""
-        return self.finish_row(job_id, key, state, message, error, metrics, result_dir) is not None
-
-    def finish_row(self, job_id: str, key: str, state: str, message: str = "", error: str = "",
-                   metrics: Optional[dict] = None, result_dir: Optional[str] = None) -> Optional[dict]:
-        """:meth:`finish`, returning the row as committed (keyed by :class:`Job` attribute,
-        the scenario left out), or None when the job was not ours to finish. The row comes
-        from the ``UPDATE``'s own ``RETURNING``, so it is the record as written; a finished
-        job's row never changes again (every later write is conditional on a state that is
-        not final), so it stays what a later read would give."""
         vals = dict(state=state, message=message[:2000], error=error, finished_at=utcnow(), engine_key=None)
         if state == "succeeded":
             vals["progress"] = 1.0
@@ -487,9 +477,9 @@ class Store:
         if result_dir is not None:
             vals["result_dir"] = result_dir
         with self.engine.begin() as c:  # a connection, not a Session: one statement, no objects
-            row = c.execute(update(Job).where(Job.id == job_id, Job.engine_key == key, Job.state == "running")
-                            .values(**vals).returning(*_ROW_COLUMNS)).first()
-        return None if row is None else dict(zip(_ROW_KEYS, row))
+            r = c.execute(update(Job).where(Job.id == job_id, Job.engine_key == key, Job.state == "running")
+                          .values(**vals))
+            return r.rowcount == 1
 
     # ------------------------------------------------------------ measurements
     def add_measurement(self, m: Measurement) -> Measurement:
@@ -514,11 +504,6 @@ class Store:
             m = s.get(Measurement, mid)
             if m is not None:
                 s.delete(m)
-
-
-#: A job row's columns without the emptied legacy scenario column, and their attribute names.
-_ROW_KEYS = tuple(a.key for a in Job.__mapper__.column_attrs if a.key != "legacy_scenario_json")
-_ROW_COLUMNS = tuple(Job.__mapper__.get_property(k).columns[0] for k in _ROW_KEYS)
 
 
 def _columns(row: dict) -> dict:

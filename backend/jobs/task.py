@@ -292,14 +292,14 @@ def execute_job(job_id: str, key: str, cfg: dict, max_attempts: int = 3) -> str:
             with checking(mon.check):  # solver loops reached without a callback still see a cancel
                 state = _execute(store, job, job_id, key, cfg, mon, res_dir, rel)
         except Cancelled:
-            _finish(store, job_id, key, "cancelled", "cancelled by the user")
+            store.finish(job_id, key, "cancelled", "cancelled by the user")
             state = "cancelled"
         except Superseded:
             return "skipped"
         except Exception as exc:  # the analysis failed: record why, honestly
             tb = traceback.format_exc(limit=8)
-            _finish(store, job_id, key, "failed", f"{type(exc).__name__}: {exc}"[:500],
-                    error=f"{type(exc).__name__}: {exc}\n{tb}")
+            store.finish(job_id, key, "failed", f"{type(exc).__name__}: {exc}"[:500],
+                         error=f"{type(exc).__name__}: {exc}\n{tb}")
             state = "failed"
         if state != "skipped":
             notify_end(cfg, job_id)
@@ -308,25 +308,12 @@ def execute_job(job_id: str, key: str, cfg: dict, max_attempts: int = 3) -> str:
         mon.stop()
 
 
-def _finish(store: Store, job_id: str, key: str, state: str, message: str = "", **kw) -> bool:
-    """:meth:`Store.finish`; in a pool worker the row as committed is kept for the engine
-    (``LOCAL.final``): it goes back with the run's end, and the job's long poll answers with
-    it instead of reading the row again (:meth:`backend.jobs.pool.PoolEngine._message`)."""
-    row = store.finish_row(job_id, key, state, message, **kw)
-    if LOCAL is not None:
-        LOCAL.final = row
-    return row is not None
-
-
 def notify_end(cfg: dict, job_id: str) -> None:
     """The outcome is committed: tell the API's waiters at once (a datagram to the loopback
     port in ``cfg["notify"]``, embedded mode only; :meth:`backend.jobs.engine.Notifier.listen`).
-    Best effort: without it they learn of the end through Dask a few hand-overs later. A pool
-    worker sends none: its end message to the API, which follows at once, carries the news
-    with the committed row (:func:`_finish`), and a datagram first would only have the waiters
-    read the row again meanwhile."""
+    Best effort: without it they learn of the end through Dask a few hand-overs later."""
     addr = cfg.get("notify")
-    if not addr or LOCAL is not None:
+    if not addr:
         return
     try:
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
@@ -349,8 +336,8 @@ def _execute(store: Store, job, job_id: str, key: str, cfg: dict, mon: _Monitor,
         tmp.write_text(json.dumps(rows, default=_jsonable))
         os.replace(tmp, res_dir / "validation.json")
         n_pass = sum(1 for r in rows if r.get("passed"))
-        ok = _finish(store, job_id, key, "succeeded", f"{n_pass} of {len(rows)} cases passed",
-                     metrics={"cases [-]": len(rows), "passed [-]": n_pass}, result_dir=rel)
+        ok = store.finish(job_id, key, "succeeded", f"{n_pass} of {len(rows)} cases passed",
+                          metrics={"cases [-]": len(rows), "passed [-]": n_pass}, result_dir=rel)
         return "succeeded" if ok else "skipped"
     from solvers import run as srun
     from solvers.config import Scenario
@@ -363,7 +350,7 @@ def _execute(store: Store, job, job_id: str, key: str, cfg: dict, mon: _Monitor,
         result = srun.run(scenario, mon.progress)
     mon.check()
     result.save(res_dir)
-    ok = _finish(store, job_id, key, "succeeded", "done", metrics=dict(result.metrics), result_dir=rel)
+    ok = store.finish(job_id, key, "succeeded", "done", metrics=dict(result.metrics), result_dir=rel)
     return "succeeded" if ok else "skipped"
 
 

@@ -241,31 +241,6 @@ def test_long_poll_returns_when_done(c, A):
     assert time.monotonic() - t0 < 1  # already over: no waiting
 
 
-def test_the_long_poll_answers_with_the_row_the_outcome_committed(c, A, app_env, monkeypatch):
-    """On the pool engine the worker's end message carries the job's row as its outcome
-    committed it (Store.finish_row, the UPDATE's RETURNING), and the waiting long poll answers
-    with it: no second read of the row after the end (its thread round trip was on every job's
-    path, issue 16). The answer is the stored row's, field for field."""
-    if getattr(app_env["app"].state.engine, "kind", "dask") != "pool":
-        pytest.skip("the end message with the row is the pool engine's (TRACKVIB_ENGINE=dask runs the LocalCluster)")
-    from backend.api.routes import jobs as routes
-    final_reads = []
-    real = routes._own
-
-    def own(store, job_id, user, light=True):
-        j = real(store, job_id, user, light)
-        if j.state == "succeeded":
-            final_reads.append(job_id)
-        return j
-    monkeypatch.setattr(routes, "_own", own)
-    j = submit(c, A, steps=4, dt=0.05)
-    r = c.get(f"/api/v1/jobs/{j['id']}", params={"wait": 20}, headers=A).json()
-    monkeypatch.undo()
-    assert r["state"] == "succeeded", r
-    assert final_reads == []  # answered from the end message's row, not from a read after the end
-    assert c.get(f"/api/v1/jobs/{j['id']}", headers=A).json() == r  # the row as stored, field for field
-
-
 def test_a_submission_dispatches_its_job_itself(c, A, app_env, monkeypatch):
     """The submit's thread dispatches the job right after admitting it (Engine.dispatch_now):
     the engine thread's wake is not on a job's path. With the engine loop's turns made empty

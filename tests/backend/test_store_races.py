@@ -124,27 +124,3 @@ def test_an_admitted_job_is_returned_as_it_is_stored(db, tmp_path, request):
     with store.engine.connect() as c:
         legacy = c.execute(select(Job.__table__.c.scenario_json)).scalars().all()
     assert legacy == ["", ""]  # the old column stays empty (Store.migrate's contract)
-
-
-@pytest.mark.parametrize("db", ["sqlite", "postgresql"])
-def test_the_outcome_returns_the_row_it_committed(db, tmp_path, request):
-    """``Store.finish_row`` (the pool engine's end message carries its row to the long poll,
-    issue 16) returns the row as the outcome's UPDATE committed it, equal to a read of it in
-    every column; a job that is not ours to finish gives None and is left alone."""
-    from backend.jobs.models import Job
-    url = f"sqlite:///{tmp_path / 'finish.db'}" if db == "sqlite" else request.getfixturevalue("fresh_pg")
-    store = Store(url)
-    user = store.ensure_user(f"finish-{db}")
-    j = store.admit(user.id, "receptance", "{}", "hf", queue_limit=10, user_limit=10, dispatch=True)
-    store.claim(j.id, j.engine_key, "w", 1, 3)
-    store.request_cancel(j.id)  # changed by another writer after the claim: the row has it
-    row = store.finish_row(j.id, j.engine_key, "succeeded", "done", metrics={"a [-]": 1.5, "b [-]": float("nan")},
-                           result_dir="results/x")
-    stored = store.get(j.id)
-    assert set(row) == {a.key for a in Job.__mapper__.column_attrs} - {"legacy_scenario_json"}
-    for k, v in row.items():
-        assert v == getattr(stored, k), k
-    assert row["state"] == "succeeded" and row["cancel_requested"] is True and row["metrics"] == {"a [-]": 1.5, "b [-]": None}
-    assert store.finish_row(j.id, j.engine_key, "failed", "late") is None  # over: not ours any more
-    assert store.finish(j.id, j.engine_key, "failed", "late") is False
-    assert store.get(j.id).state == "succeeded"

@@ -132,11 +132,7 @@ async def get_job(request: Request, job_id: str = JobId,
             left = end - time.monotonic()
             if j.state in TERMINAL or left <= 0:
                 return JobOut.of(j)
-            row = await notifier.wait(job_id, min(1.0, left), f)
-            # the pool engine's end message carries the row its outcome committed (a final
-            # row never changes again): answered without a second read and its thread round trip
-            if row is not None and row.get("state") in TERMINAL and row.get("user_id") == user.id:
-                return JobOut.of(Job(**row))
+            await notifier.wait(job_id, min(1.0, left), f)
         finally:
             notifier.discard(job_id, f)
 
