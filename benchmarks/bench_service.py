@@ -31,7 +31,11 @@ service's own cost (HTTP, database, Dask, result files), not a solver's.
    median; none adopted. Seventh round (embedded mode on the pool engine, backend/jobs/pool.py,
    instead of a LocalCluster; ``TRACKVIB_ENGINE=dask`` for the old one) at load 13-17: 0.86-1.00 of
    main's median in four runs, p95 lower in each (``--other-engine dask``: 0.82-0.85), queued -> started 9-10 ms -> 3 ms, the
-   service's CPU per job 56-57 -> 41-42 ms.
+   service's CPU per job 56-57 -> 41-42 ms. Eighth round (the admission in Core statements, JSON
+   text through pydantic-core's parser, ``clean``'s one-pass copy, no read after a succeeded run)
+   against the round's starting point, one run in each start order at load 9.6-9.8: median
+   63 -> 32 and 71 -> 61 ms, p95 105 -> 54 and 99 -> 89 ms, the service's CPU per job 31 -> 26 ms
+   in both.
    ``--other-first`` starts the other checkout's service first (run both orders);
    ``--other-python`` runs the other checkout under its own interpreter (compare a dependency). The tables
    are in docs/architecture.md ("where the time goes").
