@@ -33,9 +33,9 @@ service's own cost (HTTP, database, Dask, result files), not a solver's.
    main's median in four runs, p95 lower in each (``--other-engine dask``: 0.82-0.85), queued -> started 9-10 ms -> 3 ms, the
    service's CPU per job 56-57 -> 41-42 ms. Eighth round (the admission in Core statements, JSON
    text through pydantic-core's parser, ``clean``'s one-pass copy, no read after a succeeded run)
-   against the round's starting point, one run in each start order at load 9.6-9.8: median
-   63 -> 32 and 71 -> 61 ms, p95 105 -> 54 and 99 -> 89 ms, the service's CPU per job 31 -> 26 ms
-   in both.
+   against the round's starting point, six runs (start orders in turn) at load 5.8-9.8: the
+   service's CPU per job 3-5 ms lower in all six, the median lower in five (ratio 0.51-1.22, median
+   0.83; an A/A pair 1.11 apart), the goal met in two (30 / 52 and 28 / 57 ms), the start in none.
    ``--other-first`` starts the other checkout's service first (run both orders);
    ``--other-python`` runs the other checkout under its own interpreter (compare a dependency). The tables
    are in docs/architecture.md ("where the time goes").
