@@ -354,6 +354,184 @@ def joint_series(Xk: np.ndarray, sensor_x: float, ti=None, v: float | None = Non
     return out
 
 
+#: The trolley survey's view of jointed track (issue 10, helper i13j). A geometry trolley
+#: records the loaded-free running surface, low-passed at ~1 m of wavelength, every 0.25 m over
+#: ±60 m: a dipped joint of depth D and half-length h (a V 2h = 0.6–1.2 m long) is mostly
+#: longer than that cut-off (its spectrum D·h·sinc²(κh) has its main lobe below κ = 1/h =
+#: 1.7–3.3 cycles/m), so it shows as a smoothed dip at the joint, and on jointed track as the
+#: same dip every rail length L. Random roughness has no such lattice. The detector is the
+#: profile's second difference z(x) − ½(z(x − a) + z(x + a)) over a = SURVEY_CURV_M (the dip's
+#: own scale; the roughness's power falls steeply with wavenumber, so a shorter base raises the
+#: dip against it: on the a- and z- surveys the joints stood at 3–10 σ with a = 0.5 m, 2.6–9 σ
+#: with 0.75 m, 1.0–7.8 σ with 1.0 m; the deepest point elsewhere at 2.4–4.7 σ), in units of
+#: its robust scale σ (1.4826·MAD), so the roughness level does not enter.
+SURVEY_CURV_M = 0.5
+#: A lattice point x0 + jL counts the deepest second difference within this distance [m] (the
+#: survey's 0.25 m spacing: ±one sample with the datum's ~2 cm).
+SURVEY_TOL_M = 0.2
+#: The survey's ends are not tested within this distance [m] (the second difference needs a
+#: on each side).
+SURVEY_MARGIN_M = 1.0
+#: Least median depth of the dips at the lattice points of a survey's best series [σ] for it to
+#: show jointed track (:func:`survey_series`). Read off the tuning sets' surveys (t-, h-, v-,
+#: w-, x-): every passage without a joint had its best lattice at 1.7–2.85 σ (the highest
+#: t-foundation_stiffness-2, at 23 m), every joint case's at 3.6–9.6 σ; checked on y-, z-, a-
+#: (docs/diagnosis_world2.md, "Jointed track in the trolley survey").
+SURVEY_SERIES_SIGMA = 3.0
+
+
+def survey_curvature(x, z) -> tuple[np.ndarray, np.ndarray]:
+    """(x [m], standardised second difference [σ]) of a surveyed profile (x uniform, z [m]):
+    the line's gradient taken off, z(x) − ½(z(x − a) + z(x + a)) with a = SURVEY_CURV_M, divided
+    by its robust scale 1.4826·MAD; negative at a dip."""
+    x = np.asarray(x, float)
+    z = np.asarray(z, float)
+    if x.size < 8:
+        return x[:0], z[:0]
+    z = z - np.polyval(np.polyfit(x, z, 1), x)
+    dx = float(np.median(np.diff(x)))
+    m = max(int(round(SURVEY_CURV_M / dx)), 1)
+    if x.size <= 2 * m + 4:
+        return x[:0], z[:0]
+    c = z[m:-m] - 0.5 * (z[:-2 * m] + z[2 * m:])
+    sig = 1.4826 * float(np.median(np.abs(c - np.median(c))))
+    if not sig > 0:
+        return x[:0], z[:0]
+    return x[m:-m], c / sig
+
+
+def survey_series(x, z, sensor_x: float) -> dict:
+    """The best lattice of dips x0 + jL (L in SPACING_RANGE_M) in a surveyed profile
+    (:func:`survey_curvature`): the median over the lattice points inside the survey (three
+    or more) of the deepest standardised second difference within ±SURVEY_TOL_M ("depth" [σ],
+    positive at a dip), maximised over L (0.02 m steps, then 2 mm about the best) and x0
+    (0.05 m steps), then the spacing and offset by least squares of the dips' positions.
+    Every joint of jointed track is a dip of the same make, so half the lattice's points or
+    more must be deep: one deep dip (a single dipped weld, a wheel burn) with roughness at the
+    other points makes no series (the mean did: a 2.5 mm single dip gave a 28.7 m "series" at
+    3.1 σ in tests/diagnosis/test_rail_joint_survey.py). ``series``: depth ≥
+    SURVEY_SERIES_SIGMA; ``position_m``: the lattice point nearest the sensor (absolute),
+    ``positions_m`` those within SERIES_REACH_M of it."""
+    out = {"survey": False, "series": False, "depth_sigma": 0.0, "spacing_m": None, "position_m": None,
+           "positions_m": [], "point_depths_sigma": []}
+    xs, s = survey_curvature(x, z)
+    if xs.size == 0:
+        return out
+    lo, hi = float(xs[0]) + SURVEY_MARGIN_M, float(xs[-1]) - SURVEY_MARGIN_M
+    if hi - lo < 2 * SPACING_RANGE_M[0]:
+        return out
+    dx = float(np.median(np.diff(xs)))
+    from scipy.ndimage import minimum_filter1d
+    mn = minimum_filter1d(s, 2 * int(round(SURVEY_TOL_M / dx)) + 1, mode="nearest")
+
+    def score(L, x0):
+        """(mean depth [σ], the lattice points) for spacings L (array) and offsets x0 (array)."""
+        L = np.asarray(L, float)[:, None, None]
+        x0 = np.asarray(x0, float)[None, :, None]
+        j = np.arange(math.floor((lo - hi) / SPACING_RANGE_M[0]) - 1, math.ceil((hi - lo) / SPACING_RANGE_M[0]) + 2)
+        p = lo + x0 + j[None, None, :] * L
+        ok = (p >= lo) & (p <= hi)
+        v = np.where(ok, np.interp(p, xs, -mn), np.nan)
+        n = ok.sum(axis=2)
+        with np.errstate(all="ignore"):
+            import warnings
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                med = np.nanmedian(v, axis=2)
+        return np.where(n >= 3, med, -np.inf), p, ok
+
+    Ls = np.arange(SPACING_RANGE_M[0], SPACING_RANGE_M[1] + 1e-9, 0.02)
+    best = None
+    for k in range(0, Ls.size, 100):
+        Lk = Ls[k:k + 100]
+        x0 = np.arange(0.0, float(Lk.max()), 0.05)
+        S, _, _ = score(Lk, x0)
+        S = np.where(x0[None, :] < Lk[:, None], S, -np.inf)
+        i, jx = np.unravel_index(int(np.argmax(S)), S.shape)
+        if best is None or S[i, jx] > best[0]:
+            best = (float(S[i, jx]), float(Lk[i]), float(x0[jx]))
+    _, L0, x00 = best
+
+    def fine(L0, x00):
+        Lf = L0 + np.arange(-0.02, 0.02 + 1e-9, 0.002)
+        xf = x00 + np.arange(-0.1, 0.1 + 1e-9, 0.01)
+        S, P, OK = score(Lf, xf)
+        i, jx = np.unravel_index(int(np.argmax(S)), S.shape)
+        return float(S[i, jx]), float(Lf[i]), P[i, jx][OK[i, jx]]
+    depth, L, pts = fine(L0, x00)
+    # a lattice at L holds the one at 2L and 3L: the median over the fewer points of a
+    # multiple can be the higher (t-rail_joint-2, 12.97 m, was found at 26.02 m;
+    # h-rail_joint-0 and v-rail_joint-1 likewise); the shortest spacing whose lattice is
+    # a series is the rail length
+    for m in (3, 2):
+        if L0 / m >= SPACING_RANGE_M[0] and depth >= SURVEY_SERIES_SIGMA:
+            dm, Lm, pm = fine(L0 / m, x00)
+            if dm >= SURVEY_SERIES_SIGMA:
+                depth, L, pts = dm, Lm, pm
+                break
+    # the tolerance windows leave L a plateau (±2·SURVEY_TOL_M over the lattice's length):
+    # the spacing and offset by least squares of the dips' own positions (each lattice point's
+    # deepest sample within ±SURVEY_TOL_M, refined by a parabola), the points at 1 σ or deeper
+    w = int(round(SURVEY_TOL_M / dx))
+    jj, xm = [], []
+    for k, p in enumerate(pts):
+        c = int(np.argmin(np.abs(xs - p)))
+        a, b = max(c - w, 1), min(c + w + 1, xs.size - 1)
+        q = a + int(np.argmin(s[a:b]))
+        if -s[q] < 1.0 or not 1 <= q < xs.size - 1:
+            continue
+        den = s[q - 1] - 2 * s[q] + s[q + 1]
+        jj.append(k)
+        xm.append(float(xs[q]) + (0.5 * (s[q - 1] - s[q + 1]) / den * dx if den > 0 else 0.0))
+    if len(jj) >= 2:
+        A = np.stack([np.ones(len(jj)), np.asarray(jj, float)], axis=1)
+        (x0f, Lfit), *_ = np.linalg.lstsq(A, np.asarray(xm), rcond=None)
+        if SPACING_RANGE_M[0] <= Lfit <= SPACING_RANGE_M[1]:
+            L, pts = float(Lfit), x0f + Lfit * np.arange(pts.size)
+    near = float(pts[np.argmin(np.abs(pts - sensor_x))])
+    xs_all = near + L * np.arange(-3, 4)
+    out.update(survey=True, series=depth >= SURVEY_SERIES_SIGMA, depth_sigma=depth, spacing_m=L, position_m=near,
+               positions_m=[float(p) for p in xs_all if abs(p - sensor_x) <= SERIES_REACH_M],
+               point_depths_sigma=[float(np.interp(p, xs, -mn)) for p in pts], n_points=int(pts.size))
+    return out
+
+
+def survey_both(a: dict, b: dict) -> dict:
+    """The two passages' surveys (:func:`survey_series`; two trolley runs of one rail, each
+    with its own noise and datum) show the same jointed track: both series at
+    SURVEY_SERIES_SIGMA or deeper, the spacings within 2·SURVEY_TOL_M of each other and the
+    positions within 2·SURVEY_TOL_M modulo the spacing. ``passed``, ``test`` (the reason), and
+    the mean spacing and the first survey's position nearest the sensor."""
+    res = {"passed": False, "spacing_m": None, "position_m": None}
+    if not (a.get("survey") and b.get("survey")):
+        res["test"] = "survey: not both passages have a survey"
+        return res
+    da, db = a["depth_sigma"], b["depth_sigma"]
+    txt = (f"survey: dips every {a['spacing_m']:.2f} / {b['spacing_m']:.2f} m at a median {da:.1f} / {db:.1f} σ "
+           f"of the survey's second difference ({SURVEY_SERIES_SIGMA:.1f} σ needed on both)")
+    if not (a["series"] and b["series"]):
+        res["test"] = txt + "; no series on " + ("both surveys" if not (a["series"] or b["series"]) else "one survey")
+        return res
+    L = 0.5 * (a["spacing_m"] + b["spacing_m"])
+    dL = abs(a["spacing_m"] - b["spacing_m"])
+    d = a["position_m"] - b["position_m"]
+    dX = abs(d - round(d / L) * L)
+    ok = dL <= 2 * SURVEY_TOL_M and dX <= 2 * SURVEY_TOL_M
+    res.update(passed=ok, spacing_m=L, position_m=a["position_m"],
+               test=txt + f"; the two series {dX:.2f} m apart modulo the spacing, spacings {dL:.2f} m apart "
+                          f"({'within' if ok else 'beyond'} {2 * SURVEY_TOL_M:.2f} m)")
+    return res
+
+
+def passage_survey(ctx: Ctx) -> dict:
+    """:func:`survey_series` of a data set's surveyed profile (the first record's; every
+    record of a passage shares it), or ``{"survey": False, ...}`` without a survey."""
+    pa = ctx.recs[0].fw.pa
+    if getattr(pa, "profile_x", None) is None:
+        return survey_series([], [], pa.sensor_x)
+    return survey_series(pa.profile_x, pa.profile_z, pa.sensor_x)
+
+
 def _ext(X: float, d: float, h: float, L: float | None) -> Extension:
     """One dip at X, or (L) the series X + jL: ``Extension.joints``."""
     return Extension(joints=((X, d, h) if not L else (X, d, h, L),))
@@ -406,7 +584,10 @@ class RailJoint(Cause):
         comb = []
         if getattr(obs, "ext", None) is not None:
             comb = comb_search(obs.cal, obs.ext, p.axles, v, cal.t_first, pa.sensor_x)
-        return {"comb_positions_m": [c[1] for c in comb], "comb_axles": [c[0] for c in comb],
+        sv = passage_survey(cal) if getattr(cal, "recs", None) else survey_series([], [], pa.sensor_x)
+        return {"survey_series": bool(sv["series"]), "survey_depth_sigma": sv["depth_sigma"],
+                "survey_spacing_m": sv["spacing_m"], "survey_position_m": sv["position_m"],
+                "comb_positions_m": [c[1] for c in comb], "comb_axles": [c[0] for c in comb],
                 "n_impulses": int(ti.size), "best_position_m": best[1],
                 "candidate_positions_m": cands,
                 "axles_with_impulse_there": best[0], "n_axles": len(p.axles),
@@ -434,6 +615,12 @@ class RailJoint(Cause):
             cands = comb[:3]
         if L:
             cands = [_nearest(e_ev["series_positions_m"][0], L, xs)] + cands
+        # jointed track in the calibration survey (survey_series): its joint nearest the
+        # sensor and its spacing, which the waveform cannot tell (one joint of 12–30 m of rail
+        # lies within the sensor's reach); the survey places the dip itself, with no lag
+        sv = bool(e_ev.get("survey_series"))
+        if sv:
+            L, cands = float(e_ev["survey_spacing_m"]), [float(e_ev["survey_position_m"])]
         # the fit is sharp in position (the impact waveform): scan ±0.3 m around each position
         # where the impulses of several axles meet (the evidence), with a typical dip, then
         # least squares from the best three; without such a position, a grid of ±3 m (the
@@ -441,7 +628,9 @@ class RailJoint(Cause):
         # The best position's scan reaches 0.75 m back: the detected impulse (the envelope's
         # excess over the expected power, which peaks with the axle over the sensor) lags the
         # wheel's passage over a joint near the sensor (world 2, 20 m/s: 0.54 m), never leads it
-        if cands:
+        if sv:
+            pos = list(np.round(cands[0] + np.arange(-SURVEY_TOL_M, SURVEY_TOL_M + 1e-4, 0.025), 4))
+        elif cands:
             pos = sorted(set(np.round(np.concatenate([c + np.arange(-0.75 if i == 0 else -0.3, 0.3001, 0.025)
                                                       for i, c in enumerate(cands)]), 4)))
         else:
@@ -493,7 +682,9 @@ class RailJoint(Cause):
             span = min(max(3 * sL, 0.1), 0.5)
             scan_L = sorted((J(_ext(X, d, h, LL)), float(LL)) for LL in L + np.arange(-span, span + 1e-9, 0.01))
             j_single = J(_ext(X, d, h, None))
-            L = scan_L[0][1] if scan_L[0][0] < j_single else None
+            # (not where the survey measured the spacing: the waveform sees one joint)
+            if not sv:
+                L = scan_L[0][1] if scan_L[0][0] < j_single else None
         X = _nearest(X, L, xs)
         d = energy_matched_amplitude(ctx, base, lambda a: _ext(X, a, h, L), d)
         P = {"position_m": X, "depth_m": d, "half_length_m": h}
@@ -517,6 +708,10 @@ class RailJoint(Cause):
                     f"{len(per)} joints, {'/'.join(str(n) for n in per)} axles, spacing "
                     f"{fit.parameters['spacing_m']:.2f} m)")
             one = one or (bool(e.get("series")) and ss >= JOINT_AXLE_SHARE and len(per) >= 2)
+        if e.get("survey_series"):
+            why += (f", or jointed track in the survey (dips every {e['survey_spacing_m']:.2f} m at a median "
+                    f"{e['survey_depth_sigma']:.1f} σ, {SURVEY_SERIES_SIGMA:.1f} σ needed)")
+            one = True
         ca = e.get("comb_axles") or []
         n_ax = int(e.get("n_axles", 0)) or 1
         need = max(2, math.ceil(JOINT_AXLE_SHARE * n_ax - 1e-9))
@@ -638,7 +833,11 @@ class RailJoint(Cause):
         fit's gain is not needed: the surrogate's dip response need not match the world's."""
         if cal.recs is val.recs:
             return None   # one passage split in two: the same impacts, not a second passage
+        sres = self.survey_claim(fit, cal, val)
+        if sres["passed"]:
+            return sres
         res = self.timing_both(cal, val, base, base_val, fit)
+        res["survey"] = sres
         b = res.get("best")
         if res["passed"] and b is not None:
             # the finding reports the fit's position: it must be the joint the timing
@@ -652,6 +851,27 @@ class RailJoint(Cause):
                 res["passed"] = False
                 res["test"] += (f"; not claimed: the fitted joint ({X:+.2f} m) is not the one the timing "
                                 f"confirmed ({d:+.2f} m from it)")
+        return res
+
+    def survey_claim(self, fit: Fit, cal: Ctx, val: Ctx) -> dict:
+        """The survey basis: both passages' surveys show the same jointed track
+        (:func:`survey_both`), and the fit is a series on it (its position within
+        2·SURVEY_TOL_M of a surveyed joint, its spacing within 2·SURVEY_TOL_M of the
+        surveys'). The survey is measured, not fitted, so no gain is needed; the two surveys
+        are two trolley runs (their noise and datum independent, the rail's roughness common:
+        the lattice, not the second survey, is what roughness does not make)."""
+        res = survey_both(passage_survey(cal), passage_survey(val))
+        res["basis"] = "survey"
+        if not res["passed"]:
+            return res
+        X, L = fit.parameters.get("position_m"), fit.parameters.get("spacing_m")
+        d = (X - res["position_m"]) if X is not None else math.inf
+        if L:
+            d -= round(d / L) * L
+        if X is None or not L or abs(d) > 2 * SURVEY_TOL_M or abs(L - res["spacing_m"]) > 2 * SURVEY_TOL_M:
+            res["passed"] = False
+            res["test"] += (f"; not claimed: the fit ({'no joint' if X is None else f'{X:+.2f} m'}"
+                            f"{f', every {L:.2f} m' if L else ', a single dip'}) is not the surveyed series")
         return res
 
     def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
