@@ -140,3 +140,14 @@ def test_the_effect_test_accepts_a_surveyed_series():
     ev["rail_joint"]["survey_series"] = False
     assert not CAUSE.significant(_fit(3.2, 19.0), None, ev)[0]
     assert math.isfinite(s["depth_sigma"])
+
+
+@pytest.mark.parametrize("L,D", [(24.9, 2.5e-3), (12.9, 1.2e-3)])
+def test_the_spacing_is_the_rail_length_not_a_multiple_or_a_half(L, D):
+    """Deep dips every 24.9 m (x-rail_joint-1's draw): the half-spacing's lattice has half its
+    points on the joints, and its median over all points passed: it must not be reported at
+    12.45 m. Dips every 12.9 m: not at 25.8 m (the fewer points of the double spacing)."""
+    x, z = _survey(5, joints=(-0.7, L, D, 0.45))
+    s = survey_series(x, z, SENSOR)
+    assert s["series"] and abs(s["spacing_m"] - L) < 0.05, s
+    assert abs(s["position_m"] + 0.7) < 0.1, s

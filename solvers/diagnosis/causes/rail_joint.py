@@ -424,21 +424,23 @@ def survey_series(x, z, sensor_x: float) -> dict:
     from scipy.ndimage import minimum_filter1d
     mn = minimum_filter1d(s, 2 * int(round(SURVEY_TOL_M / dx)) + 1, mode="nearest")
 
-    def score(L, x0):
-        """(mean depth [σ], the lattice points) for spacings L (array) and offsets x0 (array)."""
+    def score(L, x0, stat=np.nanmedian, only_new=0):
+        """(depth [σ]: ``stat`` over the lattice points, the points, their mask) for spacings L
+        (array) and offsets x0 (array); ``only_new`` = m: only the points j not a multiple of
+        m (those the lattice at m·L does not have)."""
         L = np.asarray(L, float)[:, None, None]
         x0 = np.asarray(x0, float)[None, :, None]
-        j = np.arange(math.floor((lo - hi) / SPACING_RANGE_M[0]) - 1, math.ceil((hi - lo) / SPACING_RANGE_M[0]) + 2)
+        j = np.arange(0, math.ceil((hi - lo) / SPACING_RANGE_M[0]) + 2)
         p = lo + x0 + j[None, None, :] * L
         ok = (p >= lo) & (p <= hi)
-        v = np.where(ok, np.interp(p, xs, -mn), np.nan)
-        n = ok.sum(axis=2)
-        with np.errstate(all="ignore"):
-            import warnings
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                med = np.nanmedian(v, axis=2)
-        return np.where(n >= 3, med, -np.inf), p, ok
+        use = ok & ((j % only_new != 0)[None, None, :] if only_new else True)
+        v = np.where(use, np.interp(p, xs, -mn), np.nan)
+        n = use.sum(axis=2)
+        import warnings
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            val = stat(v, axis=2)
+        return np.where(n >= (3 if not only_new else 2), val, -np.inf), p, ok
 
     Ls = np.arange(SPACING_RANGE_M[0], SPACING_RANGE_M[1] + 1e-9, 0.02)
     best = None
@@ -452,22 +454,29 @@ def survey_series(x, z, sensor_x: float) -> dict:
             best = (float(S[i, jx]), float(Lk[i]), float(x0[jx]))
     _, L0, x00 = best
 
-    def fine(L0, x00):
-        Lf = L0 + np.arange(-0.02, 0.02 + 1e-9, 0.002)
-        xf = x00 + np.arange(-0.1, 0.1 + 1e-9, 0.01)
-        S, P, OK = score(Lf, xf)
+    def fine(L0, x00, only_new=0):
+        """The lattice near (L0, x00) that hits the dips best (the mean over its points: the
+        median found it, but leaves a plateau of spacings that hit half the points: on
+        a-rail_joint-2 a lattice 0.2 m short of the rail length had the same median), its
+        median depth (over the new points only, ``only_new``) and its points."""
+        Lf = L0 + np.arange(-0.1, 0.1 + 1e-9, 0.002)
+        xf = x00 + np.arange(-0.2, 0.2 + 1e-9, 0.01)
+        S, P, OK = score(Lf, xf, np.nanmean)
         i, jx = np.unravel_index(int(np.argmax(S)), S.shape)
-        return float(S[i, jx]), float(Lf[i]), P[i, jx][OK[i, jx]]
+        d, _, _ = score(Lf[i:i + 1], xf[jx:jx + 1], np.nanmedian, only_new)
+        return float(d[0, 0]), float(Lf[i]), P[i, jx][OK[i, jx]]
     depth, L, pts = fine(L0, x00)
     # a lattice at L holds the one at 2L and 3L: the median over the fewer points of a
     # multiple can be the higher (t-rail_joint-2, 12.97 m, was found at 26.02 m;
     # h-rail_joint-0 and v-rail_joint-1 likewise); the shortest spacing whose lattice is
-    # a series is the rail length
+    # a series at the points the longer one does not have is the rail length (x-rail_joint-1,
+    # 24.88 m: the half-spacing's median over all its points passed, half of them the joints)
     for m in (3, 2):
         if L0 / m >= SPACING_RANGE_M[0] and depth >= SURVEY_SERIES_SIGMA:
-            dm, Lm, pm = fine(L0 / m, x00)
+            dm, Lm, pm = fine(L0 / m, x00, only_new=m)
             if dm >= SURVEY_SERIES_SIGMA:
-                depth, L, pts = dm, Lm, pm
+                # the depth: the lower of the two point sets' (each half the lattice or more)
+                depth, (_, L, pts) = min(depth, dm), fine(Lm, x00)
                 break
     # the tolerance windows leave L a plateau (±2·SURVEY_TOL_M over the lattice's length):
     # the spacing and offset by least squares of the dips' own positions (each lattice point's
