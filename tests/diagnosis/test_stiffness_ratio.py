@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from solvers.diagnosis.causes.foundation_stiffness import (CAUSE, PAD_OVER_BALLAST, SEAT_COV_BALLAST,  # noqa: E402
-                                                           SEAT_COV_PAD, SEAT_SCATTER_FACTORS)
+                                                           SEAT_COV_PAD, SEAT_SCATTER_FACTORS, SEAT_SIGMAS)
 
 K_P, K_B, M_S = 90e6, 85e6, 149.0      # world 2's nominal seat (per rail seat), paper 002 table 1
 
@@ -36,8 +36,9 @@ def test_one_sleepers_scatter_band_holds_its_ratio_factor_on_nominal_track():
     """A nominal track (factor 1) whose instrumented sleeper has its own pad and ballast drawn
     with the stated scatter (lognormal, mean 1): the factor its transfer peak reads,
     K̂ = (M_s ω_pk² − k_p)/k_b with ω_pk² = (k_p ε_p + k_b ε_b)/M_s, lies inside
-    SEAT_SCATTER_FACTORS (±2σ) for about 95 % of the draws (Monte Carlo, independent of the
-    linearised σ the constants are derived with)."""
+    SEAT_SCATTER_FACTORS (±SEAT_SIGMAS σ) for the normal share of the draws within 0.01
+    (Monte Carlo, independent of the linearised σ the constants are derived with; the
+    lognormal's skew moves it by ~0.005)."""
     rng = np.random.default_rng(5)
     n = 200_000
     ep, eb = _lognormal(rng, SEAT_COV_PAD, n), _lognormal(rng, SEAT_COV_BALLAST, n)
@@ -45,7 +46,7 @@ def test_one_sleepers_scatter_band_holds_its_ratio_factor_on_nominal_track():
     k_hat = (M_S * w2 - K_P) / K_B
     lo, hi = SEAT_SCATTER_FACTORS
     inside = np.mean((k_hat > lo) & (k_hat < hi))
-    assert 0.94 < inside < 0.97, inside
+    assert inside == pytest.approx(math.erf(SEAT_SIGMAS / math.sqrt(2)), abs=0.01), inside
     assert PAD_OVER_BALLAST == pytest.approx(K_P / K_B)
     # the band is wider than the cause's effect threshold: a ratio alone cannot claim 1.15
     assert hi > CAUSE.effect and lo < 1 / CAUSE.effect

@@ -7,7 +7,7 @@ after the roughness fit *and* on the sleeper/rail ratio of the same bands (misfi
 where both channels are recorded; else on the band levels alone (FactorCause.fit). Claim:
 factor outside 1 ± 15 % on its band-level gain, or on the sleeper/rail ratio
 (:meth:`FoundationStiffness.evidence_claim`): the factor fitted on the calibration data and the
-factor the validation data's ratio alone gives both above the scatter of one sleeper's own bed
+factor the validation data's transfer gives (the damping a nuisance) both above the scatter of one sleeper's own bed
 (SEAT_SCATTER_FACTORS; stiff side only), and the calibration factor lowers the validation data's ratio misfit by
 the cause's gain threshold.
 
@@ -29,6 +29,7 @@ import numpy as np
 from scipy import optimize
 
 from solvers.diagnosis.causes.base import FactorCause, Fit
+from solvers.diagnosis.causes.layer_damping import transfer_fit
 from solvers.diagnosis.context import Ctx, channel_pair, misfit
 from solvers.diagnosis.model import Extension
 from solvers.diagnosis.nuisance import UNSPRUNG_BOUNDS
@@ -43,10 +44,15 @@ SEAT_COV_BALLAST, SEAT_COV_PAD, PAD_OVER_BALLAST = 0.2, 0.1, 90.0 / 85.0
 #: The sleeper/rail ratio sees the instrumented sleeper's own seat: its peak, ω² = (k_p + k_b)/M_s,
 #: reads k_p ε_p + K k_b ε_b, so the factor it gives on a nominal track (K = 1) scatters about 1
 #: with σ = √(cov_b² + (k_p/k_b · cov_p)²) = 0.226. A factor is told from one sleeper's scatter
-#: beyond 2σ: the ratio-based claim needs the factor above 1 + 2σ = 1.45 (the band is [0.55, 1.45];
-#: the soft side is left to the band levels, FoundationStiffness.fit).
+#: beyond SEAT_SIGMAS σ: the ratio-based claim needs the factor above 1 + 2.5σ = 1.57 (the soft
+#: side is left to the band levels, FoundationStiffness.fit). 2σ (1.45) was measured first on
+#: the seen nulls (controls, joints, corrugations, resonances, bandwidths, dampings, voids of h-,
+#: z-, a-; docs/diagnosis_world2.md "Stiff ballast, traced"): nominal seats read up to 1.53 there
+#: (a-rail_joint-2 1.48/1.53, h-none-4 1.46/1.46), two or three of ~45 — the 2σ tail one sleeper's
+#: bed gives (2.3 %) — so the claim stands at 2.5σ (0.6 %).
 SEAT_SIGMA = math.hypot(SEAT_COV_BALLAST, PAD_OVER_BALLAST * SEAT_COV_PAD)
-SEAT_SCATTER_FACTORS = (1 - 2 * SEAT_SIGMA, 1 + 2 * SEAT_SIGMA)
+SEAT_SIGMAS = 2.5
+SEAT_SCATTER_FACTORS = (1 - SEAT_SIGMAS * SEAT_SIGMA, 1 + SEAT_SIGMAS * SEAT_SIGMA)
 
 
 def joint_misfit(ctx: Ctx, ext: Extension) -> float:
@@ -127,22 +133,28 @@ class FoundationStiffness(FactorCause):
                        min_gain_pct: float = 10.0) -> dict | None:
         """The claim basis on the sleeper/rail ratio (module docstring), where the band levels
         gain too little (the roughness fit absorbs a smooth level change; the mass the P2 shift):
-        the calibration fit's factor and the validation data's own ratio factor
-        (:meth:`ratio_factor`) both above SEAT_SCATTER_FACTORS (the stiff side only: below 1 the
+        the calibration fit's factor and the validation data's own seat factor (the sleeper/rail
+        transfer with the damping a nuisance, layer_damping.transfer_fit) both above SEAT_SCATTER_FACTORS (the stiff side only: below 1 the
         ratio is not the instrument, :meth:`fit`), and the
         calibration factor (the mass refitted on the validation data) lowering the validation
         data's ratio misfit by ``min_gain_pct``. None without a channel pair."""
         if channel_pair(val.recs) is None or channel_pair(cal.recs) is None:
             return None
         f = fit.parameters[self.param]
-        fv = self.ratio_factor(val, base_val)
+        # the validation data's own seat factor with the seat's damping a nuisance: a damping
+        # 4x nominal flattens the ratio's peak as a stiffer seat would in the band-level ratio
+        # (z-layer_damping-2: 1.64 on the ratio alone, 1.03 with the damping free)
+        tf = transfer_fit(val, base_val)
+        if tf is None:
+            return None
+        fv = tf["stiffness_factor"]
         before = misfit(val, base_val, "transfer")
         after = misfit(val, base_val.merged(self.transfer(fit, val, base_val)), "transfer")
         gain = 100.0 * (1 - after / before) if before > 0 else 0.0
         lo, hi = SEAT_SCATTER_FACTORS
         beyond = f >= hi and fv >= hi
         ok = bool(beyond and gain >= min_gain_pct)
-        why = (f"sleeper/rail ratio: factor {f:.3g} (calibration fit) and {fv:.3g} (the validation data's ratio alone) "
+        why = (f"sleeper/rail ratio: factor {f:.3g} (calibration fit) and {fv:.3g} (the validation data's transfer, damping free) "
                f"{'both' if beyond else 'not both'} above one sleeper's scatter [{lo:.2f}, {hi:.2f}]; validation "
                f"ratio misfit {before:.2f} dB nominal, {after:.2f} dB at {f:.3g}: gain {gain:.1f} % "
                f"({'>=' if gain >= min_gain_pct else '<'} {min_gain_pct:.0f} %)")
