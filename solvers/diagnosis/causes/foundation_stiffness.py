@@ -138,9 +138,14 @@ class FoundationStiffness(FactorCause):
         ratio is not the instrument, :meth:`fit`), and the
         calibration factor (the mass refitted on the validation data) lowering the validation
         data's ratio misfit by ``min_gain_pct``. None without a channel pair."""
+        f = fit.parameters[self.param]
+        lo, hi = SEAT_SCATTER_FACTORS
+        if f < hi:
+            # nothing to measure: the ratio basis is the stiff side's, above one sleeper's scatter
+            return {"basis": "transfer", "factor": f, "scatter_factors": [lo, hi], "passed": False,
+                    "test": f"sleeper/rail ratio: factor {f:.3g} (calibration fit) not above one sleeper's scatter {hi:.2f}"}
         if channel_pair(val.recs) is None or channel_pair(cal.recs) is None:
             return None
-        f = fit.parameters[self.param]
         # the validation data's own seat factor with the seat's damping a nuisance: a damping
         # 4x nominal flattens the ratio's peak as a stiffer seat would in the band-level ratio
         # (z-layer_damping-2: 1.64 on the ratio alone, 1.03 with the damping free)
@@ -151,7 +156,6 @@ class FoundationStiffness(FactorCause):
         before = misfit(val, base_val, "transfer")
         after = misfit(val, base_val.merged(self.transfer(fit, val, base_val)), "transfer")
         gain = 100.0 * (1 - after / before) if before > 0 else 0.0
-        lo, hi = SEAT_SCATTER_FACTORS
         beyond = f >= hi and fv >= hi
         ok = bool(beyond and gain >= min_gain_pct)
         why = (f"sleeper/rail ratio: factor {f:.3g} (calibration fit) and {fv:.3g} (the validation data's transfer, damping free) "
