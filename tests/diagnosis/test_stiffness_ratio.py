@@ -69,3 +69,33 @@ def test_a_stiff_ballast_is_not_traded_for_a_lighter_wheel():
     cal, _, _ = split_data(per)
     fit = CAUSE.fit(cal, unsprung_base(cal, Extension(), CAUSE.metric), {})
     assert fit.parameters["ballast_stiffness_factor"] == pytest.approx(truth, rel=0.05), fit.parameters
+
+
+@pytest.mark.parametrize("f, fv, gain_ok, claimed", [
+    (1.70, 1.70, True, True),      # both views stiff, the ratio gains: claimed
+    (1.70, 1.40, True, False),     # the validation seat reads inside one sleeper's scatter
+    (1.40, 1.70, True, False),     # the calibration fit does
+    (1.70, 1.70, False, False),    # the factor does not lower the validation ratio misfit enough
+    (0.40, 0.40, True, False),     # no ratio basis on the soft side (the band levels' side)
+])
+def test_the_ratio_claim_needs_both_views_above_one_sleepers_scatter(monkeypatch, f, fv, gain_ok, claimed):
+    """The evidence claim's rule alone (FoundationStiffness.evidence_claim), its measurements
+    stubbed: the validation seat factor (layer_damping.transfer_fit, the damping a nuisance)
+    and the validation ratio misfit before/after (a gain of 50 % or 5 % against the 10 %
+    threshold)."""
+    from types import SimpleNamespace
+
+    from solvers.diagnosis.causes import foundation_stiffness as fs
+    from solvers.diagnosis.causes.base import Fit
+    from solvers.diagnosis.model import Extension
+
+    monkeypatch.setattr(fs, "channel_pair", lambda recs: (0, 1))
+    monkeypatch.setattr(fs, "transfer_fit", lambda ctx, base: {"stiffness_factor": fv, "damping_factor": 1.0})
+    monkeypatch.setattr(CAUSE, "transfer", lambda fit, val, base: fit.ext)
+    after = 0.5 if gain_ok else 0.95
+    monkeypatch.setattr(fs, "misfit", lambda ctx, e, kind: 1.0 if e.ballast_factor == 1.0 else after)
+    ctx = SimpleNamespace(recs=[])
+    fit = Fit("foundation_stiffness", Extension(ballast_factor=f), {"ballast_stiffness_factor": f})
+    ec = CAUSE.evidence_claim(fit, ctx, ctx, Extension(), Extension(), 10.0)
+    assert ec["passed"] is claimed, ec["test"]
+    assert f < SEAT_SCATTER_FACTORS[1] or ec["validation_ratio_factor"] == fv
