@@ -47,9 +47,10 @@ SEAT_COV_BALLAST, SEAT_COV_PAD, PAD_OVER_BALLAST = 0.2, 0.1, 90.0 / 85.0
 #: beyond SEAT_SIGMAS σ: the ratio-based claim needs the factor above 1 + 2.5σ = 1.57 (the soft
 #: side is left to the band levels, FoundationStiffness.fit). 2σ (1.45) was measured first on
 #: the seen nulls (controls, joints, corrugations, resonances, bandwidths, dampings, voids of h-,
-#: z-, a-; docs/diagnosis_world2.md "Stiff ballast, traced"): nominal seats read up to 1.53 there
-#: (a-rail_joint-2 1.48/1.53, h-none-4 1.46/1.46), two or three of ~45 — the 2σ tail one sleeper's
-#: bed gives (2.3 %) — so the claim stands at 2.5σ (0.6 %).
+#: z-, a-; docs/diagnosis_world2.md "Stiff ballast, traced"): the 12 controls' seats read 1.09 ±
+#: 0.23 (the σ above), and one of 48 cases passed 2σ on both views (a-rail_joint-2, 1.48 and
+#: 1.48; h-none-4 1.43 and 1.46) — the 2σ tail one sleeper's bed gives (2.3 %) — so the claim
+#: stands at 2.5σ (0.6 %; none of the 48).
 SEAT_SIGMA = math.hypot(SEAT_COV_BALLAST, PAD_OVER_BALLAST * SEAT_COV_PAD)
 SEAT_SIGMAS = 2.5
 SEAT_SCATTER_FACTORS = (1 - SEAT_SIGMAS * SEAT_SIGMA, 1 + SEAT_SIGMAS * SEAT_SIGMA)
