@@ -21,8 +21,14 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from solvers.diagnosis.causes.foundation_stiffness import (CAUSE, PAD_OVER_BALLAST, SEAT_COV_BALLAST,  # noqa: E402
-                                                           SEAT_COV_PAD, SEAT_SCATTER_FACTORS, SEAT_SIGMAS)
+from solvers.diagnosis.causes.foundation_stiffness import (
+    CAUSE,
+    PAD_OVER_BALLAST,
+    SEAT_COV_BALLAST,
+    SEAT_COV_PAD,
+    SEAT_SCATTER_FACTORS,
+    SEAT_SIGMAS,
+)
 
 K_P, K_B, M_S = 90e6, 85e6, 149.0      # world 2's nominal seat (per rail seat), paper 002 table 1
 
@@ -58,6 +64,7 @@ def test_a_stiff_ballast_is_not_traded_for_a_lighter_wheel():
     the factor fitted over the model with the mass fitted (as core does) is within 5 % of the
     truth (measured −0.4 %; the former mass-then-factor fit gave 1.523, −13.5 %)."""
     from claim_rows import case_input
+
     from solvers.diagnosis.context import make_contexts, split_data
     from solvers.diagnosis.model import Extension
     from solvers.diagnosis.nuisance import unsprung_base
