@@ -68,6 +68,11 @@ class Record:
     kappa_survey: float | None = None   # survey's cut-off wavenumber [cycles/m] (None: no survey)
     t_known: bool = False        # first-axle time from a wheel detector (not from alignment)
     cache: dict = field(default_factory=dict)   # spectra reused across the runs of a fit
+    #: the recording chain's corner as the scenario states it (the sensor's bandwidth; 0.4 fs,
+    #: a data logger's usual anti-alias corner, where none is stated), not above 0.4 × this
+    #: record's rate [Hz]: up to there a line can be measured in the record (the corrugation's
+    #: line evidence above the compared band, causes/corrugation.line_spectrum)
+    chain_hz: float | None = None
 
     def rand_weight(self, kappa):
         """Share of the roughness power at wavenumber κ [cycles/m] that no survey gives [-]:
@@ -663,7 +668,8 @@ def make_contexts(inp: DiagnosisInput, progress=None):
                          sensor_x=s.x, location=s.location,
                          profile_x=px, profile_z=pz)
             recs.append(Record(Forward(p, pa), sosfiltfilt(sos, meas), meas, fs, sos,
-                               _bands(max(opt.f_min, 30.0), f_hi), kappa_s, t_first is not None))
+                               _bands(max(opt.f_min, 30.0), f_hi), kappa_s, t_first is not None,
+                               chain_hz=min(float(s.bandwidth) if s.bandwidth else 0.4 * float(rec.fs), 0.4 * fs)))
         if t_first is None:
             t_first = _align_first_axle(recs[0], mp.reported_speed)
             for r in recs:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import optimize
+from scipy import optimize, signal
 
 from solvers.diagnosis.causes.base import Cause, Fit, Resolution, SearchBound, energy_matched_amplitude, inside
 from solvers.diagnosis.context import Ctx, misfit, misfit_vectors, sosfiltfilt
@@ -121,7 +121,19 @@ class Corrugation(Cause):
         lam, a = float(best.x[0]), math.exp(best.x[1])
         # the spectrum fixes λ to a few per cent; the time record, coherent over metres of
         # travel, fixes it to a fraction of that: scan λ with phase and amplitude by linear LS
-        lam, a, ph = _refine_corrugation(ctx, base, lam, a)
+        scan = _refine_scan(ctx, base, lam, a)
+        # and around the record's own strongest line (strongest_line): near the band's top the
+        # band levels cannot place a line (a 1/6-octave band there is 100 Hz wide and the
+        # roughness response fills it), so their optimum may lie far from it (z-corrugation-2,
+        # 32.7 m/s: 144 mm against the truth's 44.3 mm, whose line stands +28.8 dB out of the
+        # rail channel); the scan with the lower time residual is kept
+        line = strongest_line(ctx, lam_lo, lam_hi)
+        if line is not None and abs(line[0] / lam - 1.0) > CORRUGATION_REFINE_HALF:
+            alt = _refine_scan(ctx, base, line[0], a)
+            if alt[0] < scan[0]:
+                scan = alt
+        _, lam, a_ls, ph = scan
+        a = energy_matched_amplitude(ctx, base, lambda x: Extension(corrugation=((lam, x, ph),)), a_ls)
         return Fit(cause, Extension(corrugation=((lam, a, ph),)), {"wavelength_m": lam, "amplitude_m": a, "frequency_at_speed_hz": ctx.speed / lam},
                    nuisance="position of the crests along the rail (phase) refitted on the validation data: a spectrum fixes the wavelength to a few per cent, not to the 0.1 % that keeps the phase over metres")
 
@@ -135,8 +147,22 @@ class Corrugation(Cause):
         # its passing frequency a third of an octave inside the band (at the edge it is a level)
         f_lo, f_hi = bands[0][0], bands[1][-1]
         fc = fit.parameters["frequency_at_speed_hz"]
-        return (f_lo * 2 ** (1 / 3) < fc < f_hi * 2 ** (-1 / 3),
-                "its passing frequency a third of an octave inside the compared band")
+        if f_lo * 2 ** (1 / 3) < fc < f_hi * 2 ** (-1 / 3):
+            return True, "its passing frequency a third of an octave inside the compared band"
+        # nearer the band's top the band levels see a level, but the record still shows the line
+        # itself: a corrugation there is an effect where its line stands out of this data set's
+        # rail record as far as the claim basis asks of either passage (LINE_MIN_PROMINENCE_DB,
+        # not at a sleeper-passing harmonic). At high speed a short-pitch corrugation's line lies
+        # there (world 2 seen cases a-corrugation-2, 865 Hz at 29.5 m/s; x-corrugation-2, 748 Hz)
+        if ctx is not None and f_hi * 2 ** (-1 / 3) <= fc <= f_hi:
+            pl = passage_line(ctx, fit.parameters["wavelength_m"])
+            pr = pl["prominence_db"]
+            ok = pr is not None and pr >= LINE_MIN_PROMINENCE_DB and not pl["at_sleeper_line"]
+            return ok, ("its passing frequency within a third of an octave of the compared band's top, its line "
+                        + (f"{pr:+.1f} dB" if pr is not None else "not measurable")
+                        + f" out of this data set's {pl['channel']} record ({'>=' if ok else '<'} {LINE_MIN_PROMINENCE_DB:.1f} dB"
+                        + (", at a sleeper-passing harmonic" if pl["at_sleeper_line"] else "") + ")")
+        return False, "its passing frequency a third of an octave inside the compared band"
 
     def evidence_claim(self, fit: Fit, cal: Ctx, val: Ctx, base: Extension, base_val: Extension,
                        min_gain_pct: float = 0.0) -> dict:
@@ -202,8 +228,9 @@ def _corr_lstsq(ctx, base, lam, a):
     return res, a * math.hypot(coef[0], coef[1]), float(math.atan2(coef[1], coef[0]))
 
 
-def _refine_corrugation(ctx, base, lam0, a0):
-    """Wavelength [m], amplitude [m], phase [rad] refined on the time record."""
+def _refine_scan(ctx, base, lam0, a0):
+    """(time residual, wavelength [m], least-squares amplitude [m], phase [rad]) of the scan
+    of the time record around ``lam0`` (refine_offsets, then a 21-point scan of the best step)."""
     lams = lam0 * (1 + refine_offsets(ctx.speed / lam0, (ctx.i1 - ctx.i0) / float(ctx.recs[0].fs)))
     vals = [_corr_lstsq(ctx, base, l, a0) for l in lams]
     i = int(np.argmin([v[0] for v in vals]))
@@ -211,9 +238,44 @@ def _refine_corrugation(ctx, base, lam0, a0):
     lams2 = lams[i] * (1 + np.linspace(-step, step, 21))
     vals2 = [_corr_lstsq(ctx, base, l, a0) for l in lams2]
     j = int(np.argmin([v[0] for v in vals2]))
-    lam, (_, a_ls, ph) = (float(lams2[j]), vals2[j]) if vals2[j][0] <= vals[i][0] else (float(lams[i]), vals[i])
+    lam, (res, a_ls, ph) = (float(lams2[j]), vals2[j]) if vals2[j][0] <= vals[i][0] else (float(lams[i]), vals[i])
+    return res, lam, a_ls, ph
+
+
+def _refine_corrugation(ctx, base, lam0, a0):
+    """Wavelength [m], amplitude [m], phase [rad] refined on the time record."""
+    _, lam, a_ls, ph = _refine_scan(ctx, base, lam0, a0)
     a = energy_matched_amplitude(ctx, base, lambda x: Extension(corrugation=((lam, x, ph),)), a_ls)
     return lam, a, ph
+
+
+def strongest_line(ctx: Ctx, lam_lo: float, lam_hi: float) -> tuple[float, float] | None:
+    """(wavelength [m], prominence [dB]) of the strongest line v/λ on this data set's rail
+    record over λ in [lam_lo, lam_hi]: the largest prominence (:func:`prominence_db`, the line
+    itself, not its Doppler images) on a grid of half the line tolerance, sleeper-passing
+    harmonics n·v/s left out (passage_line's test), the wavelength v/f of its largest bin.
+    One data set only (the fit's): the other passage's line is the claim test's business.
+    None where no wavelength of the range has its line inside the band."""
+    r = line_record(ctx)
+    f, P = periodogram(ctx, r)
+    T = (ctx.i1 - ctx.i0) / float(r.fs)
+    df = float(f[1] - f[0])
+    v = float(ctx.speed)
+    lo, hi = float(r.bands[0][0]), float(r.bands[1][-1])
+    s = float(r.fw.p.s)
+    best = None
+    lam = lam_lo
+    while lam <= lam_hi:
+        fc = v / lam
+        tol = line_tolerance(fc, T)
+        if lo <= fc <= hi:
+            fn = max(int(round(fc * s / v)), 1) * v / s
+            if abs(fc - fn) > max(1.5 * df, tol * fc) + LINE_HANN_LOBE_BINS * df:
+                pr, fpk = prominence_db(f, P, fc, tol * fc)
+                if pr is not None and (best is None or pr > best[1]):
+                    best = (v / fpk, pr)
+        lam *= 1.0 + 0.5 * tol
+    return best
 
 
 def refine_offsets(fc_hz: float, duration_s: float) -> np.ndarray:
@@ -270,6 +332,50 @@ def periodogram(ctx: Ctx, rec=None) -> tuple[np.ndarray, np.ndarray]:
         w = np.hanning(y.size)
         r.cache[key] = (np.fft.rfftfreq(y.size, 1.0 / r.fs), np.abs(np.fft.rfft((y - y.mean()) * w)) ** 2)
     return r.cache[key]
+
+
+def wide_periodogram(ctx: Ctx, rec) -> tuple[np.ndarray, np.ndarray]:
+    """(f [Hz], P) as :func:`periodogram`, of the conditioned record high-passed at the
+    compared band's lowest frequency only (4th-order Butterworth, zero-phase), not low-passed at
+    its top: what the recording chain passes (Record.chain_hz), for lines whose neighbourhood
+    reaches above the compared band (:func:`line_spectrum`). Cached on the record per window."""
+    key = ("LINE_PERIODOGRAM_WIDE", ctx.i0, ctx.i1)
+    if key not in rec.cache:
+        hp = signal.butter(4, float(rec.bands[0][0]), "highpass", fs=rec.fs, output="sos")
+        y = np.asarray(sosfiltfilt(hp, np.asarray(rec.meas, float))[ctx.i0:ctx.i1], float)
+        w = np.hanning(y.size)
+        rec.cache[key] = (np.fft.rfftfreq(y.size, 1.0 / rec.fs), np.abs(np.fft.rfft((y - y.mean()) * w)) ** 2)
+    return rec.cache[key]
+
+
+def line_top_hz(rec) -> float:
+    """Highest frequency at which a line is measured [Hz]: the compared band's top, or, where
+    the record states its chain's corner (Record.chain_hz), the frequency whose ±LINE_BACKGROUND_REL
+    neighbourhood ends a third of an octave below that corner (an 8th-order anti-alias
+    Butterworth's |H|² is within 0.1 dB of 1 there), when that is higher. At high speed a short
+    corrugation's line v/λ lies above the compared band (30 mm at 33 m/s: 1.1 kHz; world 2's
+    a-corrugation-2, 34.1 mm, its validation line at 968.6 Hz above the 960 Hz band top): the
+    surrogate is not compared there (no pinned–pinned mode), but the line needs no model."""
+    hi = float(rec.bands[1][-1])
+    ch = getattr(rec, "chain_hz", None)
+    if not ch:
+        return hi
+    return max(hi, float(ch) * 2 ** (-1 / 3) / (1.0 + LINE_BACKGROUND_REL))
+
+
+def line_spectrum(ctx: Ctx, rec, fc: float):
+    """(f, P) in which the line at ``fc`` is measured, or None where it cannot be: the band-passed
+    record's periodogram (:func:`periodogram`) where the line lies in the compared band and its
+    neighbourhood does too (or no chain corner is stated); the chain's (:func:`wide_periodogram`)
+    where the neighbourhood reaches above the band and fc ≤ :func:`line_top_hz`; None below the
+    band or above that top."""
+    lo, hi = float(rec.bands[0][0]), float(rec.bands[1][-1])
+    if fc < lo:
+        return None
+    top = line_top_hz(rec)
+    if fc * (1.0 + LINE_BACKGROUND_REL) > hi and top > hi and fc <= top:
+        return wide_periodogram(ctx, rec)
+    return periodogram(ctx, rec) if fc <= hi else None
 
 
 def line_tolerance(fc_hz: float, duration_s: float) -> float:
@@ -346,19 +452,21 @@ def passage_line(ctx: Ctx, lam: float) -> dict:
     v = float(ctx.speed)
     fc = v / lam
     tol = line_tolerance(fc, T)
-    lo, hi = float(r.bands[0][0]), float(r.bands[1][-1])
     s = float(r.fw.p.s)
     n = max(int(round(fc * s / v)), 1)
     fn = n * v / s
+    spec = line_spectrum(ctx, r, fc)
     out = {"channel": r.fw.pa.location, "speed_m_s": v, "duration_s": T, "bin_hz": df, "f_hz": fc,
-           "half_width_hz": max(1.5 * df, tol * fc), "in_band": bool(lo <= fc <= hi),
+           "half_width_hz": max(1.5 * df, tol * fc), "in_band": spec is not None,
+           "above_compared_band": bool(spec is not None and spec is not periodogram(ctx, r)),
            "sleeper_n": n, "sleeper_f_hz": fn,
            "at_sleeper_line": bool(abs(fc - fn) <= max(1.5 * df, tol * fc) + LINE_HANN_LOBE_BINS * df)}
-    pr, fpk = prominence_db(f, P, fc, tol * fc) if out["in_band"] else (None, None)
+    pr, fpk = prominence_db(*spec, fc, tol * fc) if spec is not None else (None, None)
     # the Doppler-shifted lines ahead/behind (reported; used where LINE_DOPPLER)
     dop = []
     for fd in doppler_lines(r.fw.p, fc, v)[1:]:
-        dop.append({"f_hz": fd, "prominence_db": (prominence_db(f, P, fd, tol * fd)[0] if lo <= fd <= hi else None)})
+        sd = line_spectrum(ctx, r, fd)
+        dop.append({"f_hz": fd, "prominence_db": (prominence_db(*sd, fd, tol * fd)[0] if sd is not None else None)})
     out["doppler"] = dop
     out["prominence_line_db"] = pr
     if LINE_DOPPLER and pr is not None:
@@ -367,7 +475,8 @@ def passage_line(ctx: Ctx, lam: float) -> dict:
     out["prominence_db"] = pr
     out["peak_hz"] = fpk
     out["peak_wavelength_m"] = (v / fpk) if fpk else None
-    out["harmonic_prominence_db"] = (prominence_db(f, P, 2 * fc, tol * 2 * fc)[0] if 2 * fc <= hi else None)
+    sh = line_spectrum(ctx, r, 2 * fc)
+    out["harmonic_prominence_db"] = (prominence_db(*sh, 2 * fc, tol * 2 * fc)[0] if sh is not None else None)
     return out
 
 
