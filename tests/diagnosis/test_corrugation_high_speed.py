@@ -134,3 +134,33 @@ def test_near_the_band_top_the_effect_test_asks_for_the_line():
     without = _wide_ctx(29.46, lam, amp=0.0, seed=6)
     ok, why = C.CAUSE.significant(fit, None, None, BANDS, without)
     assert not ok, why
+
+
+def test_a_fit_on_the_doppler_image_is_claimed_at_its_source():
+    """Both passages carry only the corrugation's radiated images (none at v/λ), the fit locked
+    onto the calibration passage's image behind (λ·(1 + v/c)): the line evidence at the fitted
+    wavelength fails on the other passage, at the source wavelength it passes (before: refused)."""
+    from solvers.diagnosis.causes.base import Fit
+    lam0 = 0.0563
+    p = SimpleNamespace(**TRACK)
+
+    def ctx(v, seed):
+        rng = np.random.default_rng(seed)
+        n = int(T * FS)
+        t = np.arange(n) / FS
+        y = rng.standard_normal(n)
+        for fd in C.doppler_lines(p, v / lam0, v)[1:]:
+            y = y + 0.5 * np.sin(2 * math.pi * fd * t + 0.7)
+        mk = lambda loc, x: SimpleNamespace(fs=FS, meas_bp=x, bands=(np.array([20.0]), np.array([1500.0])), cache={},  # noqa: E731
+                                            fw=SimpleNamespace(pa=SimpleNamespace(location=loc), p=p))
+        return SimpleNamespace(recs=[mk("sleeper", rng.standard_normal(n)), mk("rail", y)], i0=0, i1=n, speed=float(v))
+    cal, val = ctx(18.0, 11), ctx(30.0, 12)
+    f_img = C.doppler_lines(p, 18.0 / lam0, 18.0)[2]          # the image behind, f0/(1 + v/c)
+    lam_fit = 18.0 / f_img
+    assert C.line_evidence(lam_fit, cal, val)["passed"] is False
+    assert any(abs(l0 / lam0 - 1) < 1e-3 for l0 in C.image_sources(p, lam_fit, 18.0))
+    fit = Fit("corrugation", Extension(corrugation=((lam_fit, 1e-5, 0.0),)),
+              {"wavelength_m": lam_fit, "amplitude_m": 1e-5, "frequency_at_speed_hz": f_img})
+    e = C.CAUSE.evidence_claim(fit, cal, val, Extension(), Extension())
+    assert e["passed"], e["test"]
+    assert abs(e["wavelength_m"] / lam0 - 1) < 1e-3 and e["image_of_fit_m"] == lam_fit

@@ -171,8 +171,31 @@ class Corrugation(Cause):
         channel of BOTH data sets, at neither a sleeper-passing harmonic, moving with the
         speed (:func:`line_evidence`). What the gain cannot show: the roughness's response
         and the records' noise dwarf one line's energy (a right fit's validated gain 0.9–5 %,
-        docs/diagnosis_world2.md "Right fits that are not claimed")."""
-        return line_evidence(fit.parameters["wavelength_m"], cal, val)
+        docs/diagnosis_world2.md "Right fits that are not claimed").
+
+        Where that fails, the fitted line may be a Doppler image of the corrugation's
+        (:func:`image_sources`): the surrogate puts a corrugation's response at v/λ, the track
+        at the sensor shows it mostly at its images f/(1 ∓ v/c), and the time-record fit locks
+        onto the strongest line it sees (world 2 seen case h-corrugation-4: fitted 39.10 mm,
+        the truth's 41.27 mm one image away). The same test at each source wavelength within the
+        search range (wavelength_search; line_scan, the null of the threshold, covers every
+        wavelength there); the row's wavelength stays the fit's, the test names the source."""
+        lam = fit.parameters["wavelength_m"]
+        e = line_evidence(lam, cal, val)
+        if e["passed"]:
+            return e
+        lo, hi = wavelength_search(cal)
+        srcs = [l0 for l0 in image_sources(line_record(cal).fw.p, lam, float(cal.speed)) if lo <= l0 <= hi]
+        e["image_sources_m"] = srcs
+        ok = [e0 for e0 in (line_evidence(l0, cal, val) for l0 in srcs) if e0["passed"]]
+        if not ok:
+            return e
+        # of two passing sources, the one whose weaker line stands out more (then the stronger)
+        e0 = max(ok, key=lambda x: (x["weaker_prominence_db"], max(q["prominence_db"] for q in x["passages"])))
+        e0["image_of_fit_m"] = lam
+        e0["test"] = (f"the fitted line v/λ ({1e3 * lam:.2f} mm) is a Doppler image of a corrugation of "
+                      f"{1e3 * e0['wavelength_m']:.2f} mm: " + e0["test"])
+        return e0
 
     def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
         """The same wavelength within max(2/(f_c·T), CORRUGATION_SCAN_REL): a record of T
@@ -435,6 +458,17 @@ def doppler_lines(p, f0: float, v: float) -> list[float]:
     if c is None or not c > v:
         return [f0]
     return [f0, f0 / (1 - v / c), f0 / (1 + v / c)]
+
+
+def image_sources(p, lam: float, v: float) -> list[float]:
+    """The wavelengths λ0 of which a line at f = v/λ is a Doppler image (:func:`doppler_lines`):
+    f = f0/(1 ∓ v/c), so λ0 = λ/(1 ∓ v/c), c the bending wave's phase speed at f (first order:
+    c at f0 differs by ~v/(2c) relative, 0.05 % of λ0 at v/c = 3 %, a tenth of the line
+    tolerance). Empty below the track's cut-on or where c ≤ v."""
+    c = bending_phase_speed(p, v / lam)
+    if c is None or not c > v:
+        return []
+    return [lam / (1 - v / c), lam / (1 + v / c)]
 
 
 def passage_line(ctx: Ctx, lam: float) -> dict:
