@@ -26,8 +26,29 @@ from solvers.diagnosis.causes.base import Cause, Fit, Resolution, SearchBound
 FLAT_LENGTH_RATIO = 1.30
 #: Range of flat lengths searched [m] (least squares from the 45 mm start).
 FLAT_LENGTH_SEARCH = (0.005, 0.15)
-from solvers.diagnosis.context import Ctx, impulses, misfit, misfit_vectors
+from solvers.diagnosis.context import Ctx, channel_pair, impulses, misfit, misfit_vectors
 from solvers.diagnosis.model import Extension
+
+#: Relative range of the flat wheel's circumference around the nominal 2πR searched by the
+#: revolution series [-]: a fleet's wheels differ from the nominal radius — a wheel is reprofiled
+#: from ~920 to ~840 mm diameter over its life, ±4.5 % around the mean (assumed: the usual new and
+#: last-turning diameters of a 920 mm wheel); world 2's car types give −2.2 … +1.1 % (R = 0.440 and
+#: 0.455 m against the nominal 0.45 m, the contact seeing the consist's mean). ±3 % lost the
+#: second passage of t-wheel_flat-2 (MM consist, its 7 impacts at 2πR' −3.9 %, 1.7 % below
+#: the consist's own 2πR: not traced); ±4.5 % kept the null at 0 of 82 (docs/diagnosis_world2.md,
+#: "Wheel flats: their own evidence").
+SERIES_C_REL = 0.045
+#: Jitter allowed between an impulse of the series and one revolution period after the previous
+#: one [s]: the detector's 4 ms power box locates a peak to ±2 ms (context.impulses), twice for
+#: a difference.
+SERIES_TOL_S = 0.004
+#: Impulses in a revolution series on both channels (sleeper and rail: the same impacts, each
+#: within ±SERIES_TOL_S on the two) that the flat's own evidence needs on EACH passage [-]
+#: (:meth:`WheelFlat.evidence_claim`). Read off the tuning sets' flats and nulls (t-, h-, v-, w-,
+#: x-) and checked on y-/z-/a- (docs/diagnosis_world2.md, "Wheel flats: their own evidence"):
+#: a passage's impulses make chance runs of 2 (axles a wheelbase apart near 2πR; corrugation and
+#: resonances, whose impulses are dense) and up to 3 on one passage, never 3 on both.
+SERIES_MIN_RUN = 3
 
 
 class WheelFlat(Cause):
@@ -41,10 +62,19 @@ class WheelFlat(Cause):
         C = 2 * math.pi * p.R
         R_flat = float(abs(np.exp(2j * np.pi * travel / C).mean())) if ti.size >= 2 else 0.0
         spacing = np.diff(travel)
+        series = []
+        for ip, (recs, vv, tf) in enumerate(obs.per_passage):
+            # the calibration model on another passage: its speed scales with the reported one,
+            # its first-axle time is its own (as evidence.transfer_evidence)
+            e = obs.ext if ip == 0 else replace(obs.ext, speed=None if obs.ext.speed is None else vv * obs.ext.speed / obs.v,
+                                                t_first=None)
+            series.append(passage_series(Ctx(recs, 0, recs[0].fw.pa.n, vv, tf, f"passage {ip}"), e))
         return {"n_impulses": int(ti.size), "impulse_travel_m": travel.round(3).tolist(),
                 "wheel_circumference_m": C,
                 "periodicity_at_circumference": R_flat,
                 "median_spacing_m": float(np.median(spacing)) if spacing.size else None,
+                "revolution_series_run": [x["run"] for x in series],
+                "revolution_series_circumference_m": [x["circumference_m"] for x in series],
                 "score": R_flat * min(ti.size / 4.0, 1.0)}
 
     def fit(self, ctx: Ctx, base: Extension, ev: dict) -> Fit:
@@ -74,11 +104,39 @@ class WheelFlat(Cause):
         return replace(ext, flats=tuple(flats))
 
     def significant(self, fit: Fit, opt, ev: dict | None = None, bands=None, ctx: Ctx | None = None) -> tuple[bool, str]:
+        """A residual impulse at half or more of the fitted flat's impacts near the sensor, or
+        the flat's own revolution series on the calibration data (SERIES_MIN_RUN impulses one
+        revolution apart on both channels): where the fit went to another wheel or a wrong
+        first-axle time put its impacts elsewhere (world 2, a-wheel_flat-1: passage 0's
+        envelope alignment 22 m off), the impacts are in the data all the same."""
         if ev is None or ctx is None:
             return True, ""
         mt, pr = _flat_impulse_match(fit, ctx, ev)
-        return (pr > 0 and mt >= max(1, math.ceil(0.5 * pr)),
-                f"a residual impulse at half or more of the fitted flat's impacts near the sensor (found {mt} of {pr})")
+        run = (ev.get("wheel_flat", {}).get("revolution_series_run") or [0])[0]
+        ok = pr > 0 and mt >= max(1, math.ceil(0.5 * pr))
+        why = (f"a residual impulse at half or more of the fitted flat's impacts near the sensor (found {mt} of {pr})"
+               f", or a revolution series of {SERIES_MIN_RUN} on both channels of the calibration data (found {run})")
+        return ok or run >= SERIES_MIN_RUN, why
+
+    def evidence_claim(self, fit: Fit, cal: Ctx, val: Ctx, base: Extension, base_val: Extension,
+                       min_gain_pct: float = 0.0) -> dict | None:
+        """The flat's own evidence: on EACH passage, SERIES_MIN_RUN or more residual impulses
+        one revolution of a wheel apart (period 2πR'/v, R' within SERIES_C_REL of the nominal
+        radius), the same impulses on the sleeper and the rail channel (:func:`passage_series`),
+        each passage at its own speed. What the gain cannot show: the fitted flat's impacts
+        are scored on the validation passage at a refitted phase and a wheel chosen from the
+        impact envelope, which a first-axle time off by a wheelbase or more (no detector)
+        turns into another wheel's; the impacts' period does not depend on either. Needs the
+        two channels (one channel: None)."""
+        if channel_pair(cal.recs) is None or channel_pair(val.recs) is None:
+            return None
+        sc, sv = passage_series(cal, base), passage_series(val, base_val)
+        ok = sc["run"] >= SERIES_MIN_RUN and sv["run"] >= SERIES_MIN_RUN
+        fmt = lambda x: f"{x['run']}" + (f" (2πR' = {x['circumference_m']:.3f} m)" if x["circumference_m"] else "")  # noqa: E731
+        return {"passed": bool(ok), "runs": [sc["run"], sv["run"]],
+                "circumference_m": [sc["circumference_m"], sv["circumference_m"]],
+                "test": (f"impulses one wheel revolution apart on both channels: calibration {fmt(sc)}, "
+                         f"validation {fmt(sv)} ({'both' if ok else 'not both'} >= {SERIES_MIN_RUN})")}
 
     def agree(self, a: Fit, b: Fit, res: Resolution | None = None) -> tuple[bool, str]:
         """The same axle and lengths within FLAT_LENGTH_RATIO (the phase is a per-run nuisance)."""
@@ -111,6 +169,73 @@ class WheelFlat(Cause):
 
     def scenario_changes(self, nominal, P: dict) -> tuple[dict, list[str]]:
         return {"defects.wheel_flats": [{"axle": P["axle"], "length": P["length_m"], "phase": P["phase_m"]}]}, []
+
+
+def passage_series(ctx: Ctx, ext: Extension) -> dict:
+    """The revolution series (:func:`chain_of`) of the impulses that the sleeper and the rail
+    channel of ``ctx`` both show (each within ±SERIES_TOL_S of one on the other channel): one
+    wheel's impacts reach both sensors; a chance impulse of one channel (noise, a rattle, a
+    loose sensor's landing) does not. One channel only: no series (run 0; the rule's null was
+    measured on the two channels, not on one)."""
+    pair = channel_pair(ctx.recs)
+    if pair is None:
+        return {"run": 0, "circumference_m": None, "times_s": []}
+    a, b = (revolution_series(ctx, ext, k)["impulses_s"] for k in pair)
+    b = np.asarray(b, float)
+    both = [x for x in a if b.size and float(np.min(np.abs(b - x))) <= SERIES_TOL_S]
+    return chain_of(both, ctx.speed, 2 * math.pi * ctx.recs[0].fw.p.R)
+
+
+def revolution_series(ctx: Ctx, ext: Extension, rec: int = 0) -> dict:
+    """The longest run of residual impulses of record ``rec`` of ``ctx`` one wheel revolution
+    apart: consecutive impulses whose spacing is the same period T = C'/v (C' within
+    2πR·(1 ± SERIES_C_REL), each within ±SERIES_TOL_S of the previous one + T).
+
+    A flat strikes once per revolution of its wheel, so its impacts near the sensor form such a
+    run (world 2's seen flats: 2–5 detected impacts within ±6 m, benchmarks/flat_impacts.py); the
+    axles passing the sensor (spacings: the wheelbase, 2.45–2.6 m, then 11–12 m and 4.5 m)
+    make at most two in a row at a wheelbase close to 2πR. Returns {'run': impulses in the run,
+    'circumference_m': C' = v·T of the run (None for a run of one), 'times_s': its impulses
+    [s, absolute], 'impulses_s': every impulse of the record [s, absolute]}."""
+    r = ctx.recs[rec]
+    sub = Ctx([r] + [x for j, x in enumerate(ctx.recs) if j != rec], 0, r.fw.pa.n, ctx.speed, ctx.t_first, ctx.label)
+    ti, _, _, _ = impulses(sub, ext)
+    ti = np.sort(ti + r.fw.pa.t0)
+    out = chain_of(ti, ctx.speed, 2 * math.pi * r.fw.p.R)
+    out["impulses_s"] = ti.round(4).tolist()
+    return out
+
+
+def chain_of(ti, v: float, C: float) -> dict:
+    """The longest run of the sorted times ``ti`` [s] one period T = C'/v apart,
+    C' within C·(1 ± SERIES_C_REL) (:func:`revolution_series`)."""
+    ti = np.asarray(ti, float)
+    T_lo, T_hi = C * (1 - SERIES_C_REL) / v, C * (1 + SERIES_C_REL) / v
+    best = {"run": int(min(ti.size, 1)), "circumference_m": None, "times_s": ti[:1].round(4).tolist()}
+    for i in range(ti.size):
+        for j in range(i + 1, ti.size):
+            T = ti[j] - ti[i]
+            if T > T_hi + SERIES_TOL_S:
+                break
+            if T < T_lo - SERIES_TOL_S:
+                continue
+            chain = [ti[i], ti[j]]
+            while True:
+                nxt = ti[np.abs(ti - (chain[-1] + T)) <= SERIES_TOL_S]
+                if not nxt.size:
+                    break
+                chain.append(float(nxt[np.argmin(np.abs(nxt - (chain[-1] + T)))]))
+            while True:
+                prv = ti[np.abs(ti - (chain[0] - T)) <= SERIES_TOL_S]
+                if not prv.size:
+                    break
+                chain.insert(0, float(prv[np.argmin(np.abs(prv - (chain[0] - T)))]))
+            Tm = (chain[-1] - chain[0]) / (len(chain) - 1)
+            # the run's mean period within the range, to the jitter of its two ends
+            slack = SERIES_TOL_S / (len(chain) - 1)
+            if len(chain) > best["run"] and T_lo - slack <= Tm <= T_hi + slack:
+                best = {"run": len(chain), "circumference_m": float(v * Tm), "times_s": np.round(chain, 4).tolist()}
+    return best
 
 
 def _flat_phase_candidates(ctx, base, axle, L):
