@@ -4,8 +4,10 @@ Evidence: residual impulses and their periodicity at the wheel's circumference. 
 axle, the flat's phase from the residual's largest impulses (fine scan on the waveform), the axle
 chosen on the impact envelope (the impacts' sizes follow that wheel's distance from the sensor),
 then length and phase by least squares; the angular position (phase) is refitted on the
-validation data (the nuisance: it changes from run to run). Claim: a residual impulse at half or
-more of the fitted flat's impacts near the sensor.
+validation data (the nuisance: it changes from run to run). Effect test: a residual impulse at
+half or more of the fitted flat's impacts near the sensor, or the flat's revolution series on the
+calibration data. Own evidence (the "evidence" claim basis, :meth:`WheelFlat.evidence_claim`):
+on each passage, SERIES_MIN_RUN impulses one wheel revolution apart that both channels show.
 """
 from __future__ import annotations
 
