@@ -36,8 +36,8 @@ from solvers.diagnosis.model import Extension
 #: from ~920 to ~840 mm diameter over its life, ±4.5 % around the mean (assumed: the usual new and
 #: last-turning diameters of a 920 mm wheel); world 2's car types give −2.2 … +1.1 % (R = 0.440 and
 #: 0.455 m against the nominal 0.45 m, the contact seeing the consist's mean). ±3 % lost the
-#: second passage of t-wheel_flat-2 (MM consist, its 7 impacts at 2πR' −3.9 %, 1.7 % below
-#: the consist's own 2πR: not traced); ±4.5 % kept the null at 0 of 82 (docs/diagnosis_world2.md,
+#: second passage of t-wheel_flat-2 (MM consist, its 7 impacts at 2πR' = 2.696 m, −4.6 %, 2.5 %
+#: below the consist's own 2πR: not traced); ±4.5 % kept the null at 0 of 149 (docs/diagnosis_world2.md,
 #: "Wheel flats: their own evidence").
 SERIES_C_REL = 0.045
 #: Jitter allowed between an impulse of the series and one revolution period after the previous
@@ -49,7 +49,8 @@ SERIES_TOL_S = 0.004
 #: (:meth:`WheelFlat.evidence_claim`). Read off the tuning sets' flats and nulls (t-, h-, v-, w-,
 #: x-) and checked on y-/z-/a- (docs/diagnosis_world2.md, "Wheel flats: their own evidence"):
 #: a passage's impulses make chance runs of 2 (axles a wheelbase apart near 2πR; corrugation and
-#: resonances, whose impulses are dense) and up to 3 on one passage, never 3 on both.
+#: resonances, whose impulses are dense) and up to 4 on one passage (t-corrugation-2), never 3
+#: on both (0 of 149 seen non-flat cases).
 SERIES_MIN_RUN = 3
 
 
