@@ -218,12 +218,27 @@ def _headline(verdict, accepted, reasons, warns, sensor_side: bool = False) -> s
     return h
 
 
+def _why_unclaimed(row: dict) -> str:
+    """Why a round-0 row was not claimed, as its own tests said (a gain at or above its threshold
+    is refused by another test: the summary must not say the gain was short)."""
+    g, m = row["gain_pct"], row["min_gain_pct"]
+    if g < m:
+        return f"validated gain {g:.1f} % < {m:.0f} %"
+    if row.get("at_search_bound"):
+        why = row.get("bound_test") or "a key parameter at its search bound"
+    elif not row.get("effect_significant", True):
+        why = "effect test failed: " + str(row.get("effect_test", ""))
+    else:
+        why = "refused on the other view of the data (band levels or the known waveform)"
+    return f"validated gain {g:.1f} % reaches its {m:.0f} % threshold but not claimed: {why}"
+
+
 def _summary(accepted, rep) -> str:
     if not accepted:
         best = next((r for r in (rep["rounds"][0] if rep["rounds"] else []) if not r.get("failed")), None)
         s = "none: no cause of the catalogue reduces the misfit on the validation data beyond its threshold"
         if best:
-            s += f" (best: {best['cause']}, validated gain {best['gain_pct']:.1f} % < {best['min_gain_pct']:.0f} %)"
+            s += f" (best: {best['cause']}, {_why_unclaimed(best)})"
         return s
     parts = []
     for r in accepted:
