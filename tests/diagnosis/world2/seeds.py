@@ -30,7 +30,9 @@ shifted again), run only by the lead on the code to be reported: it was run once
 set: ``b-`` (added 2026-12-18 at the start of the thirteenth session, before any helper started
 and before any of its cases was generated: the ``v-`` survey pattern, pairs [0, 2, 3], new
 draws, the controls' and outside effects' bands shifted again), run only by the lead on the code
-to be reported. Everything else about a case
+to be reported: it was run once, on 6294bac (docs/diagnosis_world2.md, "Eighth held-out set"), so
+the next honest figure needs a ninth set, defined before any helper starts (``b-`` stays refused
+by the tuning benchmarks until then: SEEN_PREFIXES is every set but the newest). Everything else about a case
 (parameters, sample rate, units, sign conventions, wheel detector, car types, site) is drawn
 from a generator seeded by the case id, so a case is reproducible from its id alone.
 
