@@ -54,9 +54,10 @@ def passage_rows(ctx, truth_p, joints):
 
 
 def seen_cases(ap, only: str, out: Path):
-    """(case, its folder, its truth) for the cases ``only`` selects (ids or prefixes), ``out``
-    made: never the newest held-out set (the last of seeds.SETS: run only by the lead, on the
-    code to be reported); asking for it is a usage error."""
+    """(case, its folder, its truth) for the generated cases ``only`` selects (ids or prefixes;
+    cases not generated yet are skipped), ``out`` made: never the newest held-out set (the last
+    of seeds.SETS: run only by the lead, on the code to be reported); asking for it is a usage
+    error."""
     newest = list(seeds.SETS)[-1] + "-"
     if any(p.strip().startswith(newest) for p in only.split(",")):
         ap.error(f"not the held-out {newest} set")
@@ -65,7 +66,8 @@ def seen_cases(ap, only: str, out: Path):
         if case.id.startswith(newest):
             continue
         d = generate.case_dir(case)
-        yield case, d, json.loads((d / "truth.json").read_text())
+        if (d / "truth.json").is_file():
+            yield case, d, json.loads((d / "truth.json").read_text())
 
 
 def main(argv=None) -> int:

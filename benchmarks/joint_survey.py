@@ -20,25 +20,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.claim_repeat import diagnosis_input  # noqa: E402
-from tests.diagnosis.world2 import generate, seeds  # noqa: E402
 from solvers.diagnosis.causes import rail_joint as rj  # noqa: E402
 from solvers.diagnosis.context import _smooth_profile  # noqa: E402
-
-
-def seen_cases(ap, only: str, out: Path):
-    """(case, its folder, its truth) for the generated cases ``only`` selects (ids or
-    prefixes; cases not generated yet are skipped), never the newest held-out set (the last of
-    seeds.SETS, run only by the lead): asking for it is a usage error."""
-    newest = list(seeds.SETS)[-1] + "-"
-    if any(p.strip().startswith(newest) for p in only.split(",")):
-        ap.error(f"not the held-out {newest} set")
-    out.mkdir(parents=True, exist_ok=True)
-    for case in seeds.select(only):
-        if case.id.startswith(newest):
-            continue
-        d = generate.case_dir(case)
-        if (d / "truth.json").is_file():
-            yield case, d, json.loads((d / "truth.json").read_text())
+from benchmarks.joint_diag import seen_cases  # noqa: E402,F401  (first_axle_alignment imports it from here)
 
 
 def case_row(case, d, truth) -> dict | None:
