@@ -94,6 +94,17 @@ def _reconcile_in_thread(eng):
     return th, errors
 
 
+def _release(frozen, th) -> None:
+    """Free the frozen worker's write lock (if it still holds it), let the reconciler's thread
+    finish behind it, close the connection."""
+    try:
+        frozen.rollback()
+    except sqlite3.Error:
+        pass
+    th.join(40)
+    frozen.close()
+
+
 def test_a_worker_frozen_holding_the_write_lock_is_retired_before_the_requeue_waits_on_it(tmp_path):
     db = tmp_path / "trackvib.db"
     store, job, key = _stale_job(db)
@@ -122,12 +133,7 @@ def test_a_worker_frozen_holding_the_write_lock_is_retired_before_the_requeue_wa
         free, place, _ = eng._room()
         assert place == {"workers": [HEALTHY], "allow_other_workers": False}, place
     finally:
-        try:
-            frozen.rollback()
-        except sqlite3.Error:
-            pass
-        th.join(40)
-        frozen.close()
+        _release(frozen, th)
 
 
 def test_a_stale_jobs_worker_silent_by_the_schedulers_clock_is_retired_and_avoided(tmp_path):
@@ -229,9 +235,4 @@ def test_a_pool_worker_frozen_holding_the_write_lock_is_killed_before_the_requeu
         j = store.get(job.id)
         assert j.state == "queued" and "no heartbeat from worker" in j.message, (j.state, j.message)
     finally:
-        try:
-            frozen.rollback()
-        except sqlite3.Error:
-            pass
-        th.join(40)
-        frozen.close()
+        _release(frozen, th)
