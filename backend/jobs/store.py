@@ -522,9 +522,10 @@ def _new_job_row(user_id: int, kind: str, scenario_hash: str, name: str) -> dict
 
 
 def _new_job(user_id: int, kind: str, scenario_json: str, scenario_hash: str, name: str) -> Job:
-    jid = new_id()
-    return Job(id=jid, user_id=user_id, kind=kind, name=name, state="queued", scenario_hash=scenario_hash,
-               message="queued", metrics={}, scenario_row=JobScenario(job_id=jid, text=scenario_json))
+    """A new queued job with its scenario, for the ORM's unit of work (:meth:`Store.submit`): the
+    same row as the admission's (:func:`_new_job_row`, one place for a new job's columns)."""
+    row = _new_job_row(user_id, kind, scenario_hash, name)
+    return Job(**row, scenario_row=JobScenario(job_id=row["id"], text=scenario_json))
 
 
 def _finite_or_none(v):
